@@ -5,9 +5,15 @@
 //! [`topology`] (duplicated nodes, cohesive elements) → explicit solver → lab measurements →
 //! [`summary`].
 
+pub mod contact;
+pub mod grains;
+pub mod mesh;
 pub mod scene;
+pub mod solver;
 pub mod summary;
+pub mod svg;
 pub mod topology;
+pub mod wire;
 
 pub use scene::{Scene, SceneError};
 pub use summary::Summary;

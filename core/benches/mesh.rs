@@ -1,0 +1,2 @@
+//! Placeholder: replaced by the mesh benchmark.
+fn main() {}

@@ -1,0 +1,1 @@
+//! The explicit FDEM solver: triangles, cohesive joints, time step, energy budget (PHYSICS.md §3, §4, §6).

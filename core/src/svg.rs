@@ -1,0 +1,1 @@
+//! Specimen pictures (`specimen.svg`): grains coloured by mineral, boundaries and cracks.

@@ -1,0 +1,125 @@
+//! Broad phase: a uniform cell grid over bounding circles with a Verlet skin
+//! (Munjiza 2004, ch. 3, NBS idea; PHYSICS.md §5).
+//!
+//! Each candidate triangle is bounded by the circle about its centroid through its farthest
+//! corner (radius r ≤ circumradius). A pair is kept when |c_i − c_j| ≤ r_i + r_j + 2·skin.
+//! While no node has moved more than `skin` since the search, every triangle stays inside its
+//! circle grown by `skin`, so every pair that can touch is already in the list and the search
+//! need not rerun. Cells are 2·(r_max + skin) wide, so a partner always lies in the same or a
+//! neighbouring cell. Cells are found by sorting (cell key, index): no hashing, no array
+//! sized by the domain, deterministic order, allocation-free once the buffers have grown.
+
+/// Scratch buffers of the cell-grid search (reused between searches).
+#[derive(Debug, Clone, Default)]
+pub struct CellGrid {
+    keys: Vec<(u64, u32)>,
+}
+
+/// Bounding circles of the candidates: centres and radii, m.
+#[derive(Debug, Clone, Default)]
+pub struct Circles {
+    /// Centre x of each circle, m.
+    pub cx: Vec<f64>,
+    /// Centre y of each circle, m.
+    pub cy: Vec<f64>,
+    /// Radius of each circle, m.
+    pub r: Vec<f64>,
+}
+
+impl Circles {
+    /// Whether circles `i` and `j` grown by `skin` each (m) overlap.
+    #[inline]
+    pub fn near(&self, i: usize, j: usize, skin: f64) -> bool {
+        let (dx, dy) = (self.cx[i] - self.cx[j], self.cy[i] - self.cy[j]);
+        let reach = self.r[i] + self.r[j] + 2.0 * skin;
+        dx * dx + dy * dy <= reach * reach
+    }
+}
+
+impl CellGrid {
+    /// All pairs `(i, j)`, i < j, of circles within reach (`Circles::near`) for which
+    /// `allowed(i, j)` holds, appended to `out` in an order that depends only on the input
+    /// (the caller sorts them).
+    pub fn search(
+        &mut self,
+        c: &Circles,
+        skin: f64,
+        mut allowed: impl FnMut(usize, usize) -> bool,
+        out: &mut Vec<(u32, u32)>,
+    ) {
+        let n = c.r.len();
+        if n < 2 {
+            return;
+        }
+        let r_max = c.r.iter().cloned().fold(0.0, f64::max);
+        let cell = 2.0 * (r_max + skin);
+        let (mut x0, mut y0, mut x1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..n {
+            x0 = x0.min(c.cx[i]);
+            y0 = y0.min(c.cy[i]);
+            x1 = x1.max(c.cx[i]);
+        }
+        let ncol = ((x1 - x0) / cell).floor() as u64 + 1;
+        let col_row = |i: usize| {
+            let ix = ((c.cx[i] - x0) / cell).floor() as u64;
+            let iy = ((c.cy[i] - y0) / cell).floor() as u64;
+            (ix.min(ncol - 1), iy)
+        };
+        self.keys.clear();
+        for i in 0..n {
+            let (ix, iy) = col_row(i);
+            self.keys.push((iy * ncol + ix, i as u32));
+        }
+        self.keys.sort_unstable();
+        let keys = &self.keys;
+        let range = |key: u64| {
+            let lo = keys.partition_point(|e| e.0 < key);
+            let hi = lo + keys[lo..].partition_point(|e| e.0 == key);
+            lo..hi
+        };
+        let mut consider = |a: u32, b: u32, out: &mut Vec<(u32, u32)>| {
+            let (i, j) = (a.min(b) as usize, a.max(b) as usize);
+            if c.near(i, j, skin) && allowed(i, j) {
+                out.push((i as u32, j as u32));
+            }
+        };
+        for (pos, &(key, i)) in keys.iter().enumerate() {
+            // Same cell: the later entries only, so each pair is seen once.
+            for &(k2, j) in &keys[pos + 1..] {
+                if k2 != key {
+                    break;
+                }
+                consider(i, j, out);
+            }
+            // Forward half of the 8 neighbours: (+1, 0), (−1, +1), (0, +1), (+1, +1).
+            let (ix, iy) = (key % ncol, key / ncol);
+            for (dx, dy) in [(1i64, 0i64), (-1, 1), (0, 1), (1, 1)] {
+                let jx = ix as i64 + dx;
+                if jx < 0 || jx >= ncol as i64 {
+                    continue;
+                }
+                let nkey = (iy + dy as u64) * ncol + jx as u64;
+                for e in range(nkey) {
+                    consider(i, keys[e].1, out);
+                }
+            }
+        }
+    }
+}
+
+/// The reference answer: every pair i < j within reach for which `allowed(i, j)` holds, O(n²).
+pub fn brute_force(
+    c: &Circles,
+    skin: f64,
+    mut allowed: impl FnMut(usize, usize) -> bool,
+) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for i in 0..c.r.len() {
+        for j in i + 1..c.r.len() {
+            if c.near(i, j, skin) && allowed(i, j) {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}

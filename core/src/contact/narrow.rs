@@ -1,0 +1,315 @@
+//! Narrow phase: Munjiza's distributed potential contact between two triangles
+//! (Munjiza 2004, ch. 2, "potential contact force"; PHYSICS.md §5).
+//!
+//! Each triangle T carries the potential φ_T = 3·min(λ₀, λ₁, λ₂) of its area coordinates:
+//! zero on its boundary, 1 at its centroid, piecewise linear on the three sub-triangles cut by
+//! the lines from the centroid to the corners. For a contactor C and a target T the stored
+//! energy is E_T = p_n ∫_{C∩T} φ_T dA (J per m thickness), and the pair stores E_T + E_C
+//! (Munjiza's symmetric treatment: each triangle is contactor once and target once).
+//!
+//! The force is the exact gradient of that energy, written as Munjiza's boundary form:
+//! * on each contactor edge, f = −p_n ∫ φ_T n ds (n the edge's outward normal), integrated
+//!   exactly over the part of the edge inside T (φ_T is piecewise linear there, so Simpson's
+//!   rule on each linear piece is exact) and shared by the edge's two nodes with their linear
+//!   shape functions;
+//! * the equal and opposite reaction goes to the target's nodes by their area coordinates at
+//!   every point of the segment, so action and reaction act at the same points: zero net force
+//!   and zero net moment;
+//! * plus the self-equilibrated term −E_T ∇λ_i on target node i (zero net force and moment),
+//!   which is what makes the force field exactly conservative when the target deforms
+//!   (integration by parts of ∫ λ_i ∇φ_T dA). It is of relative size d/h (penetration over
+//!   element size) and keeps undamped impacts energy-conserving.
+//!
+//! Flat contact between two triangles with altitudes H_C, H_T onto the contact line gives the
+//! pressure σ = 3 p_n d (1/H_C + 1/H_T), i.e. the penetration d = σ / (3 p_n (1/H_C + 1/H_T))
+//! (= σH/(6 p_n) for equal altitudes): PHYSICS.md's d = σh/p_n with h = H/6.
+
+/// A point of a clipped polygon: position and the area coordinates in both triangles.
+type Vertex = [f64; 8];
+
+/// Up to this many vertices in a clipped polygon (triangle ∩ 5 half-planes ≤ 8).
+const MAX_POLY: usize = 10;
+
+/// A small fixed-capacity convex polygon (no allocation in the hot loop).
+#[derive(Clone, Copy)]
+struct Polygon {
+    v: [Vertex; MAX_POLY],
+    n: usize,
+}
+
+impl Polygon {
+    fn empty() -> Self {
+        Polygon {
+            v: [[0.0; 8]; MAX_POLY],
+            n: 0,
+        }
+    }
+
+    /// Sutherland–Hodgman clip against the half-plane f(v) ≥ 0, with f affine in position.
+    fn clip(&self, f: impl Fn(&Vertex) -> f64) -> Polygon {
+        let mut out = Polygon::empty();
+        if self.n == 0 {
+            return out;
+        }
+        for i in 0..self.n {
+            let a = &self.v[i];
+            let b = &self.v[(i + 1) % self.n];
+            let (fa, fb) = (f(a), f(b));
+            if fa >= 0.0 {
+                out.v[out.n] = *a;
+                out.n += 1;
+            }
+            if (fa >= 0.0) != (fb >= 0.0) {
+                let s = fa / (fa - fb);
+                let mut p = [0.0; 8];
+                for k in 0..8 {
+                    p[k] = a[k] + s * (b[k] - a[k]);
+                }
+                out.v[out.n] = p;
+                out.n += 1;
+            }
+        }
+        out
+    }
+
+    /// ∫ g dA over the polygon for the affine g = v[slot] (exact: fan of triangles, each
+    /// area × mean of its corner values), m².
+    fn integral(&self, slot: usize) -> f64 {
+        let mut sum = 0.0;
+        for k in 1..self.n.saturating_sub(1) {
+            let (a, b, c) = (&self.v[0], &self.v[k], &self.v[k + 1]);
+            let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+            sum += area * (a[slot] + b[slot] + c[slot]) / 3.0;
+        }
+        sum
+    }
+}
+
+/// A triangle's corners (counter-clockwise), m.
+pub type Tri = [[f64; 2]; 3];
+
+/// Twice the signed area of a triangle, m².
+#[inline]
+pub fn twice_area(t: &Tri) -> f64 {
+    (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[2][0] - t[0][0]) * (t[1][1] - t[0][1])
+}
+
+/// Area coordinates (λ₀, λ₁, λ₂) of point `p` in triangle `t` with twice-area `a2`.
+#[inline]
+pub fn area_coordinates(t: &Tri, a2: f64, p: [f64; 2]) -> [f64; 3] {
+    let cross =
+        |u: [f64; 2], v: [f64; 2]| (u[0] - p[0]) * (v[1] - p[1]) - (v[0] - p[0]) * (u[1] - p[1]);
+    [
+        cross(t[1], t[2]) / a2,
+        cross(t[2], t[0]) / a2,
+        cross(t[0], t[1]) / a2,
+    ]
+}
+
+/// Gradients ∇λ_i of the area coordinates of `t` (constant over the triangle), 1/m.
+#[inline]
+pub fn area_coordinate_gradients(t: &Tri, a2: f64) -> [[f64; 2]; 3] {
+    let mut g = [[0.0; 2]; 3];
+    for i in 0..3 {
+        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+        g[i] = [(t[j][1] - t[k][1]) / a2, (t[k][0] - t[j][0]) / a2];
+    }
+    g
+}
+
+/// Contact of one triangle pair (A, B): node forces, energy, and what friction needs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairContact {
+    /// Normal contact force on A's three nodes, N per m thickness.
+    pub fa: [[f64; 2]; 3],
+    /// Normal contact force on B's three nodes, N per m thickness.
+    pub fb: [[f64; 2]; 3],
+    /// Stored potential energy E_A + E_B, J per m thickness.
+    pub energy_j: f64,
+    /// Σ of the edge-force magnitudes p_n ∫ φ ds over both directions, N per m (weights of the
+    /// centre of pressure).
+    pub weight: f64,
+    /// Σ weight · position (for the centre of pressure), N.
+    pub moment: [f64; 2],
+    /// Normal stiffness estimate p_n ∫ |∇φ| ds over the contact segments, N/m per m: the
+    /// tangential slip spring is `tangential_ratio` times this.
+    pub stiffness: f64,
+    /// Whether the two triangles overlap at all.
+    pub touching: bool,
+}
+
+impl PairContact {
+    /// Centre of pressure (force-weighted mean point of the contact segments), m.
+    pub fn centre(&self) -> [f64; 2] {
+        [self.moment[0] / self.weight, self.moment[1] / self.weight]
+    }
+}
+
+/// The three edges of contactor `c` against the potential of target `t` (twice-area `t_a2`,
+/// area-coordinate gradients `t_grad`). Adds forces into `fc` (contactor) and `ft` (target).
+fn directed_edges(
+    c: &Tri,
+    t: &Tri,
+    t_a2: f64,
+    t_grad: &[[f64; 2]; 3],
+    p_n: f64,
+    fc: &mut [[f64; 2]; 3],
+    ft: &mut [[f64; 2]; 3],
+    out: &mut PairContact,
+) {
+    for k in 0..3 {
+        let (ip, iq) = (k, (k + 1) % 3);
+        let (p, q) = (c[ip], c[iq]);
+        let lp = area_coordinates(t, t_a2, p);
+        let lq = area_coordinates(t, t_a2, q);
+        // Part of the segment inside t: all λ_i(s) = lp + s(lq − lp) ≥ 0.
+        let (mut s0, mut s1) = (0.0f64, 1.0f64);
+        let mut empty = false;
+        for i in 0..3 {
+            let (a, b) = (lp[i], lq[i]);
+            if a < 0.0 && b < 0.0 {
+                empty = true;
+                break;
+            } else if a < 0.0 {
+                s0 = s0.max(a / (a - b));
+            } else if b < 0.0 {
+                s1 = s1.min(a / (a - b));
+            }
+        }
+        if empty || s1 <= s0 {
+            continue;
+        }
+        // Breakpoints where the minimum switches between area coordinates.
+        let mut cuts = [s0, 0.0, 0.0, 0.0, s1];
+        let mut nc = 1;
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            let (dp, dq) = (lp[i] - lp[j], lq[i] - lq[j]);
+            if dp * dq < 0.0 {
+                let s = dp / (dp - dq);
+                if s > s0 && s < s1 {
+                    cuts[nc] = s;
+                    nc += 1;
+                }
+            }
+        }
+        cuts[nc] = s1;
+        cuts[1..nc].sort_unstable_by(|a, b| a.total_cmp(b));
+        let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
+        let len = ex.hypot(ey);
+        // Unnormalised outward normal m = ℓ·n (counter-clockwise triangle: n = (e_y, −e_x)/ℓ).
+        let m = [ey, -ex];
+        let (mut ip_w, mut iq_w) = (0.0, 0.0);
+        let mut it = [0.0; 3];
+        let mut stiff = 0.0;
+        for piece in 0..nc {
+            let (sa, sb) = (cuts[piece], cuts[piece + 1]);
+            let h = sb - sa;
+            if h <= 0.0 {
+                continue;
+            }
+            let mut min_mid = 0;
+            for (s, w) in [
+                (sa, h / 6.0),
+                (0.5 * (sa + sb), 4.0 * h / 6.0),
+                (sb, h / 6.0),
+            ] {
+                let l = [
+                    lp[0] + s * (lq[0] - lp[0]),
+                    lp[1] + s * (lq[1] - lp[1]),
+                    lp[2] + s * (lq[2] - lp[2]),
+                ];
+                let mut j = 0;
+                for i in 1..3 {
+                    if l[i] < l[j] {
+                        j = i;
+                    }
+                }
+                if w > h / 5.0 {
+                    min_mid = j;
+                }
+                let phi = 3.0 * l[j].max(0.0);
+                ip_w += w * phi * (1.0 - s);
+                iq_w += w * phi * s;
+                for i in 0..3 {
+                    it[i] += w * phi * l[i];
+                }
+            }
+            let g = t_grad[min_mid];
+            stiff += h * len * 3.0 * g[0].hypot(g[1]);
+        }
+        // Force on contactor nodes −p_n ∫ φ N n ds = −p_n (∫ φ N ds_param) m; reaction on the
+        // target by area coordinates at the same points.
+        for d in 0..2 {
+            fc[ip][d] -= p_n * ip_w * m[d];
+            fc[iq][d] -= p_n * iq_w * m[d];
+            for i in 0..3 {
+                ft[i][d] += p_n * it[i] * m[d];
+            }
+        }
+        let w = p_n * (ip_w + iq_w) * len;
+        out.weight += w;
+        out.moment[0] += p_n * len * (ip_w * p[0] + iq_w * q[0]);
+        out.moment[1] += p_n * len * (ip_w * p[1] + iq_w * q[1]);
+        out.stiffness += p_n * stiff;
+    }
+}
+
+/// Energy p_n ∫_Ω φ_T dA of target T over the overlap polygon Ω, whose vertices carry T's area
+/// coordinates in slots `base..base+3`, J per m.
+fn target_energy(omega: &Polygon, base: usize, p_n: f64) -> f64 {
+    let mut e = 0.0;
+    for j in 0..3 {
+        let (i1, i2) = (base + (j + 1) % 3, base + (j + 2) % 3);
+        let bj = base + j;
+        // Sub-region where λ_j is the minimum: φ = 3 λ_j there.
+        let sub = omega.clip(|v| v[i1] - v[bj]).clip(|v| v[i2] - v[bj]);
+        e += 3.0 * sub.integral(bj);
+    }
+    p_n * e
+}
+
+/// Full symmetric potential contact between triangles `a` and `b` (counter-clockwise corners,
+/// current positions, m) with penalty `p_n` (Pa). Returns zero forces when they do not
+/// overlap or either is inverted.
+pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
+    let mut out = PairContact::default();
+    let (a2a, a2b) = (twice_area(a), twice_area(b));
+    if a2a <= 0.0 || a2b <= 0.0 {
+        return out;
+    }
+    // Ω = A ∩ B, carrying [x, y, λ^A₀..₂, λ^B₀..₂].
+    let mut omega = Polygon::empty();
+    for (k, p) in a.iter().enumerate() {
+        let lb = area_coordinates(b, a2b, *p);
+        let mut v = [p[0], p[1], 0.0, 0.0, 0.0, lb[0], lb[1], lb[2]];
+        v[2 + k] = 1.0;
+        omega.v[k] = v;
+    }
+    omega.n = 3;
+    let omega = omega.clip(|v| v[5]).clip(|v| v[6]).clip(|v| v[7]);
+    if omega.n < 3 {
+        return out;
+    }
+    let ea = target_energy(&omega, 2, p_n);
+    let eb = target_energy(&omega, 5, p_n);
+    if ea + eb <= 0.0 {
+        return out;
+    }
+    out.touching = true;
+    out.energy_j = ea + eb;
+    let ga = area_coordinate_gradients(a, a2a);
+    let gb = area_coordinate_gradients(b, a2b);
+    let (mut fa, mut fb) = ([[0.0; 2]; 3], [[0.0; 2]; 3]);
+    directed_edges(a, b, a2b, &gb, p_n, &mut fa, &mut fb, &mut out);
+    directed_edges(b, a, a2a, &ga, p_n, &mut fb, &mut fa, &mut out);
+    // Self-equilibrated part of the exact gradient: −E_T ∇λ_i on each target node.
+    for i in 0..3 {
+        for d in 0..2 {
+            fb[i][d] -= eb * gb[i][d];
+            fa[i][d] -= ea * ga[i][d];
+        }
+    }
+    out.fa = fa;
+    out.fb = fb;
+    out
+}

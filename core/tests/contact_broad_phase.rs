@@ -1,0 +1,198 @@
+//! Broad phase: the cell grid finds exactly the brute-force pairs, the Verlet list is reused
+//! while motion stays inside the skin, and intact joints hold pairs out (PHYSICS.md §5).
+//!
+//! ```text
+//!   random triangles          a meshed block with broken joints     skin reuse
+//!    ▲   ◣  ◥                 ┌──┬──┬──┐                            ●→→→→ (motion < skin:
+//!      ◤   ▲  ◢               │ ╱│╲ ┆ ╱│  ┆ = broken joint            list kept)
+//!    ◢  ▲    ◣                └──┴──┴──┘
+//! ```
+
+mod common;
+
+use common::{Rng, blocks};
+use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+use grainfrac_core::topology::{FdemMesh, Triangulation, structured_rectangle};
+
+fn params(skin: f64) -> ContactParams {
+    ContactParams {
+        penalty_pa: 1e9,
+        tangential_ratio: 0.1,
+        friction: 0.5,
+        skin_m: skin,
+    }
+}
+
+/// `n` separate random triangles (sizes 0.2..1 of `size`) scattered over a square of side `box`.
+fn random_soup(rng: &mut Rng, n: usize, size: f64, side: f64) -> Triangulation {
+    let mut t = Triangulation::default();
+    for k in 0..n {
+        let (cx, cy) = (rng.uniform(0.0, side), rng.uniform(0.0, side));
+        let s = size * rng.uniform(0.2, 1.0);
+        let th = rng.uniform(0.0, 6.283);
+        for j in 0..3 {
+            let a = th + j as f64 * 2.094 + rng.uniform(-0.5, 0.5);
+            t.points.push([cx + s * a.cos(), cy + s * a.sin()]);
+        }
+        let b = 3 * k as u32;
+        t.triangles.push([b, b + 1, b + 2]);
+        t.triangle_grain.push(k as u32);
+        t.triangle_phase.push(0);
+    }
+    t
+}
+
+#[test]
+fn cell_grid_equals_brute_force_on_random_triangle_soups() {
+    let mut rng = Rng(42);
+    for case in 0..40 {
+        let n = 10 + (rng.next_u64() % 400) as usize;
+        let side = rng.uniform(0.5, 20.0);
+        let skin = rng.uniform(0.0, 0.2);
+        let mesh = FdemMesh::from_triangulation(&random_soup(&mut rng, n, 0.3, side));
+        let mut cs = ContactSystem::new(&mesh, params(skin));
+        assert_eq!(cs.candidates().len(), n);
+        cs.search(&mesh.node_x, &mesh.node_y);
+        let brute = cs.brute_force_pairs(&mesh.node_x, &mesh.node_y);
+        assert_eq!(
+            cs.pairs(),
+            &brute[..],
+            "case {case}: n {n}, side {side}, skin {skin}"
+        );
+        if case == 0 {
+            assert!(!brute.is_empty());
+        }
+    }
+}
+
+#[test]
+fn cell_grid_equals_brute_force_on_a_jostled_block_with_broken_joints() {
+    let mut rng = Rng(7);
+    for case in 0..20 {
+        let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.2, 0.8, 12, 8));
+        let mut cs = ContactSystem::new(&mesh, params(0.01));
+        for c in 0..mesh.n_cohesive() {
+            if rng.uniform(0.0, 1.0) < 0.3 {
+                cs.activate_broken(&mesh, c);
+            }
+        }
+        let amp = 0.01 * case as f64;
+        let x: Vec<f64> = mesh
+            .node_x
+            .iter()
+            .map(|v| v + rng.uniform(-amp, amp))
+            .collect();
+        let y: Vec<f64> = mesh
+            .node_y
+            .iter()
+            .map(|v| v + rng.uniform(-amp, amp))
+            .collect();
+        cs.search(&x, &y);
+        let brute = cs.brute_force_pairs(&x, &y);
+        assert!(!brute.is_empty());
+        assert_eq!(cs.pairs(), &brute[..], "case {case}");
+        for &(a, b) in cs.pairs() {
+            assert!(cs.may_touch(a as usize, b as usize));
+        }
+    }
+}
+
+#[test]
+fn intact_joints_hold_pairs_out_and_a_block_at_rest_feels_no_contact() {
+    //   ┌──┬──┐  every free-surface triangle is a candidate, but triangles bonded along an
+    //   │ ╱│╲ │  edge or through the joints around a shared vertex never pair, so at rest
+    //   └──┴──┘  the contact forces are exactly zero.
+    let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.0, 0.5, 8, 4));
+    let mut cs = ContactSystem::new(&mesh, params(0.05));
+    let n = mesh.n_nodes();
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let v = vec![0.0; n];
+    let step = cs.compute(
+        &mesh.node_x,
+        &mesh.node_y,
+        &v,
+        &v,
+        1e-6,
+        &mut fx,
+        &mut fy,
+        &mut [],
+    );
+    // Listed pairs are never neighbours: no shared vertex (node copies joined by joints).
+    let vertex_of = |t: u32| {
+        FdemMesh::tri_nodes(t as usize)
+            .map(|n| (mesh.node_x[n].to_bits(), mesh.node_y[n].to_bits()))
+    };
+    for &(a, b) in cs.pairs() {
+        let (va, vb) = (vertex_of(a), vertex_of(b));
+        assert!(
+            va.iter().all(|p| !vb.contains(p)),
+            "bonded pair ({a}, {b}) listed"
+        );
+    }
+    assert!(
+        step.pairs > 0,
+        "the free surface has nearby non-neighbour pairs"
+    );
+    assert_eq!(step.touching, 0);
+    assert!(fx.iter().chain(&fy).all(|f| *f == 0.0));
+    // Breaking one joint lets exactly the pair across it interact.
+    let c = mesh
+        .coh_tris
+        .iter()
+        .position(|t| cs.candidates().contains(&t[0]) && cs.candidates().contains(&t[1]))
+        .unwrap();
+    cs.activate_broken(&mesh, c);
+    let step = cs.compute(
+        &mesh.node_x,
+        &mesh.node_y,
+        &v,
+        &v,
+        1e-6,
+        &mut fx,
+        &mut fy,
+        &mut [],
+    );
+    let [ta, tb] = mesh.coh_tris[c];
+    assert!(step.searched);
+    assert!(cs.pairs().contains(&(ta.min(tb), ta.max(tb))));
+    // They touch along the broken face only: still no force at rest.
+    let max_f = fx.iter().chain(&fy).fold(0.0f64, |m, f| m.max(f.abs()));
+    assert!(max_f < 1e-9, "spurious force {max_f} N/m at rest");
+}
+
+#[test]
+fn verlet_list_is_reused_until_motion_exceeds_the_skin() {
+    //  ●  ●   two blocks drifting apart at speed v: the list is searched once,
+    //  ●  ●   reused while drift < skin, and searched again right after.
+    let tri = blocks(&[(0.0, 0.0, 0.4, 0.2, 4, 2), (0.41, 0.0, 0.4, 0.2, 4, 2)]);
+    let mesh = FdemMesh::from_triangulation(&tri);
+    let skin = 0.01;
+    let mut cs = ContactSystem::new(&mesh, params(skin));
+    let n = mesh.n_nodes();
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let (mut x, y) = (mesh.node_x.clone(), mesh.node_y.clone());
+    let (vx, vy) = (vec![0.0; n], vec![0.0; n]);
+    let dx = skin / 100.0;
+    let mut first_rerun = None;
+    for s in 0..150 {
+        let st = cs.compute(
+            &x,
+            &y,
+            &vx,
+            &vy,
+            1e-6,
+            &mut fx,
+            &mut fy,
+            &mut [] as &mut [Platen],
+        );
+        if s > 0 && st.searched && first_rerun.is_none() {
+            first_rerun = Some(s);
+        }
+        for i in n / 2..n {
+            x[i] += dx;
+        }
+    }
+    // After step s the right block has moved s·dx; the list is stale once s·dx > skin.
+    assert_eq!(first_rerun, Some(101));
+    assert_eq!(cs.searches(), 2);
+}

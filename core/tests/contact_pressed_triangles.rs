@@ -1,0 +1,141 @@
+//! Two triangles pressed together at a pressure σ (PHYSICS.md §5, Munjiza 2004 ch. 2).
+//!
+//! ```text
+//!          apex (L/2, H − d)
+//!            /\        B, pushed down by σ·L
+//!           /  \
+//!   y = −d ‾‾‾‾‾‾‾‾     ← B's base has sunk d into A
+//!   y = 0  ________     ← A's top edge
+//!           \  /
+//!            \/        A, held
+//!          apex (L/2, −H)
+//! ```
+//! Flat contact, equal altitudes H: σ = 3 p_n d (2/H), so d = σH/(6 p_n) (see `narrow`).
+
+use grainfrac_core::contact::narrow::{Tri, triangle_pair};
+
+const P_N: f64 = 1e10;
+const L: f64 = 0.1;
+const H: f64 = 0.08;
+
+fn pair(d: f64) -> (Tri, Tri) {
+    let a = [[0.0, 0.0], [L / 2.0, -H], [L, 0.0]];
+    let b = [[0.0, -d], [L, -d], [L / 2.0, H - d]];
+    (a, b)
+}
+
+fn push_on_b(d: f64) -> f64 {
+    let (a, b) = pair(d);
+    let c = triangle_pair(&a, &b, P_N);
+    c.fb.iter().map(|f| f[1]).sum()
+}
+
+#[test]
+fn equilibrium_penetration_matches_sigma_h_over_6pn() {
+    for sigma in [1e6, 1e7, 5e7] {
+        // Bisection on d for push(d) = σL (the push grows monotonically with d).
+        let (mut lo, mut hi) = (0.0, 1e-2 * H);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if push_on_b(mid) < sigma * L {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let d = 0.5 * (lo + hi);
+        let exact = sigma * H / (6.0 * P_N);
+        let err = (d - exact).abs() / exact;
+        eprintln!("σ = {sigma:e} Pa: d = {d:.6e} m, σH/(6p_n) = {exact:.6e} m, error {err:.2e}");
+        assert!(err < 0.02, "penetration error {err}");
+    }
+}
+
+fn net_force_and_moment(a: &Tri, b: &Tri) -> ([f64; 2], f64, f64) {
+    let c = triangle_pair(a, b, P_N);
+    let (mut f, mut m, mut scale) = ([0.0; 2], 0.0, 0.0);
+    for (t, forces) in [(a, &c.fa), (b, &c.fb)] {
+        for i in 0..3 {
+            f[0] += forces[i][0];
+            f[1] += forces[i][1];
+            m += t[i][0] * forces[i][1] - t[i][1] * forces[i][0];
+            scale += forces[i][0].hypot(forces[i][1]);
+        }
+    }
+    (f, m, scale)
+}
+
+#[test]
+fn forces_are_equal_and_opposite_with_zero_net_moment() {
+    // The aligned case and a set of rotated, shifted, skewed overlaps.
+    let (a, b) = pair(1e-4);
+    let (f, m, s) = net_force_and_moment(&a, &b);
+    assert!(s > 0.0);
+    assert!(
+        f[0].abs() < 1e-12 * s && f[1].abs() < 1e-12 * s,
+        "{f:?} vs {s}"
+    );
+    assert!(m.abs() < 1e-12 * s * L, "moment {m}");
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut tested = 0;
+    for _ in 0..200 {
+        let (th, sx, sy) = (rnd() * 6.3, 0.3 * rnd() - 0.15, 0.1 * rnd() - 0.05);
+        let (cs, sn) = (th.cos(), th.sin());
+        let b: Tri = [[0.0, 0.0], [0.09, 0.01], [0.03, 0.07]].map(|p| {
+            [
+                0.5 + sx + cs * p[0] - sn * p[1],
+                0.5 + sy + sn * p[0] + cs * p[1],
+            ]
+        });
+        let a: Tri = [[0.45, 0.45], [0.6, 0.47], [0.5, 0.56]];
+        let (f, m, s) = net_force_and_moment(&a, &b);
+        if s == 0.0 {
+            continue;
+        }
+        tested += 1;
+        assert!(
+            f[0].abs() < 1e-12 * s && f[1].abs() < 1e-12 * s,
+            "{f:?} vs {s}"
+        );
+        assert!(m.abs() < 1e-12 * s, "moment {m} vs {s}");
+    }
+    assert!(tested > 50, "only {tested} overlapping cases");
+}
+
+#[test]
+fn force_is_the_gradient_of_the_contact_energy() {
+    // Central differences of E_A + E_B against every node force of a generic overlap.
+    let a: Tri = [[0.0, 0.0], [0.1, 0.01], [0.03, 0.08]];
+    let b: Tri = [[0.05, 0.05], [0.14, 0.03], [0.11, 0.12]];
+    let c = triangle_pair(&a, &b, P_N);
+    assert!(c.touching);
+    let h = 1e-7;
+    for (which, forces) in [(0, c.fa), (1, c.fb)] {
+        for i in 0..3 {
+            for d in 0..2 {
+                let energy = |delta: f64| {
+                    let (mut aa, mut bb) = (a, b);
+                    if which == 0 {
+                        aa[i][d] += delta;
+                    } else {
+                        bb[i][d] += delta;
+                    }
+                    triangle_pair(&aa, &bb, P_N).energy_j
+                };
+                let fd = -(energy(h) - energy(-h)) / (2.0 * h);
+                let scale = forces.iter().map(|f| f[0].hypot(f[1])).fold(0.0, f64::max);
+                assert!(
+                    (fd - forces[i][d]).abs() < 1e-5 * scale,
+                    "node {which}.{i} dir {d}: force {} vs −dE/dx {fd}",
+                    forces[i][d]
+                );
+            }
+        }
+    }
+}

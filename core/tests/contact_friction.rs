@@ -1,0 +1,130 @@
+//! Coulomb friction against a platen (PHYSICS.md §7 item 7).
+//!
+//! ```text
+//!   v₀ →  ┌──┬──┐            stops after s = v₀²/(2μg)
+//!         └──┴──┘ ─ ─ ─ ─ ─ →│
+//!   ▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒  platen, μ
+//!
+//!   incline θ (gravity tilted):  slides iff tan θ > μ, then a = g (sin θ − μ cos θ)
+//! ```
+
+mod common;
+
+use common::{Model, blocks};
+use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+
+const MU: f64 = 0.5;
+const G: f64 = 10.0;
+const DT: f64 = 2e-5;
+const P_N: f64 = 1e7;
+
+fn setup(gravity_normal: f64, p_n: f64) -> (Model, ContactSystem, [Platen; 1]) {
+    let mut m = Model::new(
+        &blocks(&[(0.0, 0.0, 0.4, 0.2, 4, 2)]),
+        2000.0,
+        1e8,
+        0.25,
+        1e9,
+    );
+    let params = ContactParams {
+        penalty_pa: p_n,
+        tangential_ratio: 0.1,
+        friction: MU,
+        skin_m: 1e-3,
+    };
+    let mut cs = ContactSystem::new(&m.mesh, params);
+    let mut platens = [Platen::new([0.0, 1.0], [0.0, 0.0], MU)];
+    // Settle under the normal part of gravity, damped, then release undamped.
+    m.gravity = [0.0, -gravity_normal];
+    m.damping = 2000.0;
+    for _ in 0..3000 {
+        m.step(&mut cs, &mut platens, DT);
+    }
+    m.damping = 0.0;
+    (m, cs, platens)
+}
+
+#[test]
+fn sliding_block_stops_after_v0_squared_over_2_mu_g() {
+    let (mut m, mut cs, mut platens) = setup(G, P_N);
+    let v0 = 0.5;
+    m.vx.iter_mut().for_each(|v| *v += v0);
+    let all = 0..m.x.len();
+    let x_start = m.mean(all.clone()).0[0];
+    let mut dissipated = 0.0;
+    let mut stopped = None;
+    for s in 0..20_000 {
+        let (st, _) = m.step(&mut cs, &mut platens, DT);
+        dissipated += st.friction_dissipated_j;
+        let (p, v) = m.mean(all.clone());
+        if v[0] <= 0.0 {
+            stopped = Some((s, p[0] - x_start));
+            break;
+        }
+    }
+    let (steps, dist) = stopped.expect("the block never stopped");
+    let exact = v0 * v0 / (2.0 * MU * G);
+    let err = (dist - exact).abs() / exact;
+    let ke0 = 0.5 * m.total_mass() * v0 * v0;
+    eprintln!(
+        "stopped after {steps} steps at {dist:.6e} m, v0²/(2μg) = {exact:.6e} m, error {err:.2e}; \
+         friction dissipated {dissipated:.4} J/m of KE {ke0:.4} J/m"
+    );
+    assert!(err < 0.01, "stopping distance error {err}");
+    // Friction took the kinetic energy (less what the slip springs and vibration still hold).
+    assert!(
+        (dissipated - ke0).abs() < 0.02 * ke0,
+        "dissipated {dissipated} vs {ke0}"
+    );
+}
+
+/// Tilt gravity by θ (tan θ given) at once and record the mean x position and velocity of the
+/// block every step for `t` seconds.
+fn incline(tan_theta: f64, t: f64) -> (Vec<f64>, Vec<f64>, f64) {
+    let th = tan_theta.atan();
+    let (mut m, mut cs, mut platens) = setup(G * th.cos(), P_N);
+    m.gravity = [G * th.sin(), -G * th.cos()];
+    let all = 0..m.x.len();
+    let (mut xs, mut vs) = (Vec::new(), Vec::new());
+    for _ in 0..(t / DT) as usize {
+        m.step(&mut cs, &mut platens, DT);
+        let (p, v) = m.mean(all.clone());
+        xs.push(p[0]);
+        vs.push(v[0]);
+    }
+    // Slip of the whole block's springs at the Coulomb cap: u = μN / Σk_t (4 bottom edges).
+    let pre_slip = MU * m.total_mass() * G * th.cos() / (0.1 * P_N * 4.0);
+    (xs, vs, pre_slip)
+}
+
+#[test]
+fn block_on_incline_slides_iff_tan_theta_exceeds_mu() {
+    let (t, n) = (0.2, (0.2 / DT) as usize);
+    // Below the friction angle: the sudden tilt overshoots the springs (a few pre-slips of
+    // sliding), then the block sticks and only oscillates on its slip springs.
+    let (xs, _, pre) = incline(0.9 * MU, t);
+    let late = &xs[n / 2..];
+    let spread = late.iter().cloned().fold(f64::MIN, f64::max)
+        - late.iter().cloned().fold(f64::MAX, f64::min);
+    eprintln!(
+        "tanθ = 0.9μ: moved {:.3e} m in all, {spread:.3e} m in the second half (pre-slip {pre:.3e} m)",
+        xs[n - 1] - xs[0]
+    );
+    assert!(
+        spread < 0.5 * pre,
+        "a sticking block still moves: {spread} m"
+    );
+    // Above it: slides with a = g (sin θ − μ cos θ), measured between t/4 and t.
+    let (xs, vs, pre) = incline(1.1 * MU, t);
+    let th = (1.1 * MU).atan();
+    let expected = G * (th.sin() - MU * th.cos());
+    let a = (vs[n - 1] - vs[n / 4]) / ((n - 1 - n / 4) as f64 * DT);
+    let err = (a - expected).abs() / expected;
+    let late_move = xs[n - 1] - xs[n / 2];
+    eprintln!(
+        "tanθ = 1.1μ: a = {a:.5} m/s², g(sinθ − μcosθ) = {expected:.5} m/s², error {err:.2e}; \
+         moved {late_move:.3e} m in the second half"
+    );
+    assert!(err < 0.02, "sliding acceleration error {err}");
+    assert!(late_move > 10.0 * pre);
+}

@@ -47,13 +47,13 @@ fn setup(gravity_normal: f64, p_n: f64) -> (Model, ContactSystem, [Platen; 1]) {
 #[test]
 fn sliding_block_stops_after_v0_squared_over_2_mu_g() {
     let (mut m, mut cs, mut platens) = setup(G, P_N);
-    let v0 = 0.5;
+    let v0 = 1.0;
     m.vx.iter_mut().for_each(|v| *v += v0);
     let all = 0..m.x.len();
     let x_start = m.mean(all.clone()).0[0];
     let mut dissipated = 0.0;
     let mut stopped = None;
-    for s in 0..20_000 {
+    for s in 0..40_000 {
         let (st, _) = m.step(&mut cs, &mut platens, DT);
         dissipated += st.friction_dissipated_j;
         let (p, v) = m.mean(all.clone());
@@ -127,4 +127,60 @@ fn block_on_incline_slides_iff_tan_theta_exceeds_mu() {
     );
     assert!(err < 0.02, "sliding acceleration error {err}");
     assert!(late_move > 10.0 * pre);
+}
+
+#[test]
+fn block_sliding_on_a_fixed_block_stops_after_v0_squared_over_2_mu_g() {
+    //   v₀ → ┌──┬──┐              triangle–triangle friction (Munjiza potential + slip
+    //        └──┴──┘               spring per pair) instead of a platen
+    //   ┌──┬──┬──┬──┬──┬──┬──┬──┐  fixed block
+    //   └──┴──┴──┴──┴──┴──┴──┴──┘
+    let tri = blocks(&[(0.0, -0.1, 1.2, 0.1, 12, 1), (0.1, 0.0, 0.4, 0.2, 4, 2)]);
+    let mut m = Model::new(&tri, 2000.0, 1e8, 0.25, 1e9);
+    let lower = 6 * 12;
+    for n in 0..lower {
+        m.fixed[n] = true;
+    }
+    let params = ContactParams {
+        penalty_pa: 1e6,
+        tangential_ratio: 0.1,
+        friction: MU,
+        skin_m: 2e-3,
+    };
+    let mut cs = ContactSystem::new(&m.mesh, params);
+    m.gravity = [0.0, -G];
+    m.damping = 2000.0;
+    for _ in 0..3000 {
+        m.step(&mut cs, &mut [], DT);
+    }
+    m.damping = 0.0;
+    let upper = lower..m.x.len();
+    let v0 = 1.0;
+    for n in upper.clone() {
+        m.vx[n] += v0;
+    }
+    let x_start = m.mean(upper.clone()).0[0];
+    let (mut dissipated, mut stopped) = (0.0, None);
+    for s in 0..40_000 {
+        let (st, _) = m.step(&mut cs, &mut [], DT);
+        dissipated += st.friction_dissipated_j;
+        let (p, v) = m.mean(upper.clone());
+        if v[0] <= 0.0 {
+            stopped = Some((s, p[0] - x_start));
+            break;
+        }
+    }
+    let (steps, dist) = stopped.expect("the block never stopped");
+    let exact = v0 * v0 / (2.0 * MU * G);
+    let err = (dist - exact).abs() / exact;
+    let ke0 = 0.5 * 2000.0 * 0.08 * v0 * v0;
+    eprintln!(
+        "block on block: stopped after {steps} steps at {dist:.6e} m, v0²/(2μg) = {exact:.6e} m, \
+         error {err:.2e}; dissipated {dissipated:.4} of {ke0:.4} J/m"
+    );
+    assert!(err < 0.01, "stopping distance error {err}");
+    assert!(
+        (dissipated - ke0).abs() < 0.02 * ke0,
+        "dissipated {dissipated} vs {ke0}"
+    );
 }

@@ -60,6 +60,8 @@ pub struct Model {
     pub gravity: [f64; 2],
     /// Mass-proportional damping, 1/s.
     pub damping: f64,
+    /// Nodes held in place (velocity kept zero).
+    pub fixed: Vec<bool>,
     dm_inv: Vec<[f64; 4]>,
     area0: Vec<f64>,
 }
@@ -104,6 +106,7 @@ impl Model {
             tie_k,
             gravity: [0.0, 0.0],
             damping: 0.0,
+            fixed: vec![false; nn],
             dm_inv,
             area0,
             mesh,
@@ -202,6 +205,9 @@ impl Model {
         let mut kinetic = 0.0;
         let keep = 1.0 / (1.0 + self.damping * dt);
         for n in 0..self.x.len() {
+            if self.fixed[n] {
+                continue;
+            }
             let (ux, uy) = (self.vx[n], self.vy[n]);
             let wx = (ux + self.fx[n] / self.mass[n] * dt) * keep;
             let wy = (uy + self.fy[n] / self.mass[n] * dt) * keep;

@@ -20,70 +20,13 @@
 //!   (integration by parts of ∫ λ_i ∇φ_T dA). It is of relative size d/h (penetration over
 //!   element size) and keeps undamped impacts energy-conserving.
 //!
+//! The energy needs no polygon clipping: by the divergence theorem (see [`triangle_pair`]) it
+//! follows from the same contact segments as the forces, so one pair costs two passes over
+//! three edges.
+//!
 //! Flat contact between two triangles with altitudes H_C, H_T onto the contact line gives the
 //! pressure σ = 3 p_n d (1/H_C + 1/H_T), i.e. the penetration d = σ / (3 p_n (1/H_C + 1/H_T))
 //! (= σH/(6 p_n) for equal altitudes): PHYSICS.md's d = σh/p_n with h = H/6.
-
-/// A point of a clipped polygon: position and the area coordinates in both triangles.
-type Vertex = [f64; 8];
-
-/// Up to this many vertices in a clipped polygon (triangle ∩ 5 half-planes ≤ 8).
-const MAX_POLY: usize = 10;
-
-/// A small fixed-capacity convex polygon (no allocation in the hot loop).
-#[derive(Clone, Copy)]
-struct Polygon {
-    v: [Vertex; MAX_POLY],
-    n: usize,
-}
-
-impl Polygon {
-    fn empty() -> Self {
-        Polygon {
-            v: [[0.0; 8]; MAX_POLY],
-            n: 0,
-        }
-    }
-
-    /// Sutherland–Hodgman clip against the half-plane f(v) ≥ 0, with f affine in position.
-    fn clip(&self, f: impl Fn(&Vertex) -> f64) -> Polygon {
-        let mut out = Polygon::empty();
-        if self.n == 0 {
-            return out;
-        }
-        for i in 0..self.n {
-            let a = &self.v[i];
-            let b = &self.v[(i + 1) % self.n];
-            let (fa, fb) = (f(a), f(b));
-            if fa >= 0.0 {
-                out.v[out.n] = *a;
-                out.n += 1;
-            }
-            if (fa >= 0.0) != (fb >= 0.0) {
-                let s = fa / (fa - fb);
-                let mut p = [0.0; 8];
-                for k in 0..8 {
-                    p[k] = a[k] + s * (b[k] - a[k]);
-                }
-                out.v[out.n] = p;
-                out.n += 1;
-            }
-        }
-        out
-    }
-
-    /// ∫ g dA over the polygon for the affine g = v[slot] (exact: fan of triangles, each
-    /// area × mean of its corner values), m².
-    fn integral(&self, slot: usize) -> f64 {
-        let mut sum = 0.0;
-        for k in 1..self.n.saturating_sub(1) {
-            let (a, b, c) = (&self.v[0], &self.v[k], &self.v[k + 1]);
-            let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
-            sum += area * (a[slot] + b[slot] + c[slot]) / 3.0;
-        }
-        sum
-    }
-}
 
 /// A triangle's corners (counter-clockwise), m.
 pub type Tri = [[f64; 2]; 3];
@@ -145,6 +88,17 @@ impl PairContact {
     }
 }
 
+/// Boundary integrals of one contactor → target pass, for the energy (see [`triangle_pair`]).
+#[derive(Default)]
+struct Pass {
+    /// Σ over contactor segments inside the target of ∫ φ_T (x − G_T)·n ds, m².
+    flux: f64,
+    /// Σ over the same segments of ½ ∫ x·n ds, m² (their share of the overlap's area).
+    area: f64,
+    /// Whether any contactor segment lies inside the target.
+    hit: bool,
+}
+
 /// The three edges of contactor `c` against the potential of target `t` (twice-area `t_a2`,
 /// area-coordinate gradients `t_grad`). Adds forces into `fc` (contactor) and `ft` (target).
 fn directed_edges(
@@ -156,12 +110,21 @@ fn directed_edges(
     fc: &mut [[f64; 2]; 3],
     ft: &mut [[f64; 2]; 3],
     out: &mut PairContact,
-) {
+) -> Pass {
+    let mut pass = Pass::default();
+    let g = [
+        (t[0][0] + t[1][0] + t[2][0]) / 3.0,
+        (t[0][1] + t[1][1] + t[2][1]) / 3.0,
+    ];
+    let lam = [
+        area_coordinates(t, t_a2, c[0]),
+        area_coordinates(t, t_a2, c[1]),
+        area_coordinates(t, t_a2, c[2]),
+    ];
     for k in 0..3 {
         let (ip, iq) = (k, (k + 1) % 3);
         let (p, q) = (c[ip], c[iq]);
-        let lp = area_coordinates(t, t_a2, p);
-        let lq = area_coordinates(t, t_a2, q);
+        let (lp, lq) = (lam[ip], lam[iq]);
         // Part of the segment inside t: all λ_i(s) = lp + s(lq − lp) ≥ 0.
         let (mut s0, mut s1) = (0.0f64, 1.0f64);
         let mut empty = false;
@@ -251,21 +214,12 @@ fn directed_edges(
         out.moment[0] += p_n * len * (ip_w * p[0] + iq_w * q[0]);
         out.moment[1] += p_n * len * (ip_w * p[1] + iq_w * q[1]);
         out.stiffness += p_n * stiff;
+        // On a straight segment (x − G)·n and x·n are constant.
+        pass.hit = true;
+        pass.flux += ((p[0] - g[0]) * m[0] + (p[1] - g[1]) * m[1]) * (ip_w + iq_w);
+        pass.area += 0.5 * (p[0] * m[0] + p[1] * m[1]) * (s1 - s0);
     }
-}
-
-/// Energy p_n ∫_Ω φ_T dA of target T over the overlap polygon Ω, whose vertices carry T's area
-/// coordinates in slots `base..base+3`, J per m.
-fn target_energy(omega: &Polygon, base: usize, p_n: f64) -> f64 {
-    let mut e = 0.0;
-    for j in 0..3 {
-        let (i1, i2) = (base + (j + 1) % 3, base + (j + 2) % 3);
-        let bj = base + j;
-        // Sub-region where λ_j is the minimum: φ = 3 λ_j there.
-        let sub = omega.clip(|v| v[i1] - v[bj]).clip(|v| v[i2] - v[bj]);
-        e += 3.0 * sub.integral(bj);
-    }
-    p_n * e
+    pass
 }
 
 /// Full symmetric potential contact between triangles `a` and `b` (counter-clockwise corners,
@@ -277,31 +231,22 @@ pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
     if a2a <= 0.0 || a2b <= 0.0 {
         return out;
     }
-    // Ω = A ∩ B, carrying [x, y, λ^A₀..₂, λ^B₀..₂].
-    let mut omega = Polygon::empty();
-    for (k, p) in a.iter().enumerate() {
-        let lb = area_coordinates(b, a2b, *p);
-        let mut v = [p[0], p[1], 0.0, 0.0, 0.0, lb[0], lb[1], lb[2]];
-        v[2 + k] = 1.0;
-        omega.v[k] = v;
-    }
-    omega.n = 3;
-    let omega = omega.clip(|v| v[5]).clip(|v| v[6]).clip(|v| v[7]);
-    if omega.n < 3 {
-        return out;
-    }
-    let ea = target_energy(&omega, 2, p_n);
-    let eb = target_energy(&omega, 5, p_n);
-    if ea + eb <= 0.0 {
-        return out;
-    }
-    out.touching = true;
-    out.energy_j = ea + eb;
     let ga = area_coordinate_gradients(a, a2a);
     let gb = area_coordinate_gradients(b, a2b);
     let (mut fa, mut fb) = ([[0.0; 2]; 3], [[0.0; 2]; 3]);
-    directed_edges(a, b, a2b, &gb, p_n, &mut fa, &mut fb, &mut out);
-    directed_edges(b, a, a2a, &ga, p_n, &mut fb, &mut fa, &mut out);
+    let ab = directed_edges(a, b, a2b, &gb, p_n, &mut fa, &mut fb, &mut out);
+    let ba = directed_edges(b, a, a2a, &ga, p_n, &mut fb, &mut fa, &mut out);
+    if !(ab.hit || ba.hit) {
+        return out;
+    }
+    // ∫_Ω φ_T dA by the divergence theorem with the continuous field (x − G_T)·φ_T, whose
+    // divergence is 3φ_T − 1 (φ_T is linear with φ_T(G_T) = 1 on each sub-triangle) and which
+    // vanishes on ∂T: ∫_Ω φ_T = (∮_{∂C∩T} φ_T (x − G_T)·n ds + |Ω|)/3.
+    let area = (ab.area + ba.area).max(0.0);
+    let eb = p_n * (ab.flux + area) / 3.0;
+    let ea = p_n * (ba.flux + area) / 3.0;
+    out.touching = true;
+    out.energy_j = ea + eb;
     // Self-equilibrated part of the exact gradient: −E_T ∇λ_i on each target node.
     for i in 0..3 {
         for d in 0..2 {

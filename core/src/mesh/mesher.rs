@@ -1,0 +1,174 @@
+//! Conforming constrained-Delaunay mesh of a grain structure (PHYSICS.md §2), with spade.
+//!
+//! Every grain edge is a constraint, so every grain boundary becomes a chain of element edges
+//! and no triangle straddles two grains. Ruppert/Chew refinement (spade's `refine`) brings the
+//! triangles to the size h (max area √3/4·h², an equilateral triangle of side h) and the scene's
+//! minimum angle, except where an input corner is sharper than that. Each triangle's grain is
+//! found by a flood fill that starts on the left of one of the grain's own (counter-clockwise)
+//! edges and never crosses a constraint.
+
+use std::collections::HashSet;
+
+use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
+use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
+
+use crate::grains::{Domain, GrainStructure};
+
+/// A conforming triangulation of a grain structure, in mm, with shared vertices.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ConformingMesh {
+    /// Vertex positions, mm.
+    pub points: Vec<[f64; 2]>,
+    /// Triangles, counter-clockwise vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Grain of every triangle.
+    pub triangle_grain: Vec<u32>,
+    /// Whether spade's refinement finished within its vertex budget.
+    pub refinement_complete: bool,
+}
+
+/// Why a grain structure could not be meshed (a bug or a degenerate input, never user error).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("mesher: {0}")]
+pub struct MeshError(pub String);
+
+/// Mesh `gs` with element size `h_mm` and minimum angle `min_angle_deg` (spade refinement).
+pub fn mesh_grains(
+    gs: &GrainStructure,
+    h_mm: f64,
+    min_angle_deg: f64,
+) -> Result<ConformingMesh, MeshError> {
+    let verts: Vec<Point2<f64>> = gs.vertices.iter().map(|p| Point2::new(p[0], p[1])).collect();
+    let edges: Vec<[usize; 2]> = gs
+        .edges()
+        .into_iter()
+        .map(|(a, b)| [a as usize, b as usize])
+        .collect();
+    let mut conflicts = 0usize;
+    let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
+        ConstrainedDelaunayTriangulation::try_bulk_load_cdt(verts, edges, |_| conflicts += 1)
+            .map_err(|e| MeshError(format!("cannot triangulate the grain graph: {e:?}")))?;
+    if conflicts > 0 || cdt.num_vertices() != gs.vertices.len() {
+        return Err(MeshError(format!(
+            "the grain graph is not planar ({conflicts} crossing edges, {} duplicate vertices)",
+            gs.vertices.len() - cdt.num_vertices()
+        )));
+    }
+    let max_area = 3f64.sqrt() / 4.0 * h_mm * h_mm;
+    let expected = (gs.domain.area_mm2() / max_area).ceil() as usize;
+    let params = RefinementParameters::<f64>::new()
+        // The domain is convex (rectangle, or a polygon inscribed in the circle), so the convex
+        // hull is the specimen and no face is outside it. spade's own outer-face test counts
+        // constraint crossings and would drop every other grain.
+        .exclude_outer_faces(false)
+        .with_angle_limit(AngleLimit::from_deg(min_angle_deg))
+        .with_max_allowed_area(max_area)
+        // Below this, a triangle squeezed into a sharp grain corner is left alone (grading stops).
+        .with_min_required_area(max_area * 1e-4)
+        .with_max_additional_vertices(20 * expected + 10 * gs.vertices.len() + 1000);
+    let result = cdt.refine(params);
+    let excluded: HashSet<FixedFaceHandle<InnerTag>> = result.excluded_faces.into_iter().collect();
+
+    let mut points: Vec<[f64; 2]> = cdt
+        .vertices()
+        .map(|v| [v.position().x, v.position().y])
+        .collect();
+    if let Domain::Disc { radius_mm, .. } = gs.domain {
+        // Refinement splits rim facets at their midpoints, inside the circle: put them back on it.
+        for e in cdt.convex_hull() {
+            for v in e.vertices() {
+                let i = v.fix().index();
+                let p = points[i];
+                let r = p[0].hypot(p[1]);
+                points[i] = [radius_mm * p[0] / r, radius_mm * p[1] / r];
+            }
+        }
+    }
+
+    // Flood fill each grain from the face left of its first edge's first sub-segment.
+    let nf = cdt.num_all_faces();
+    let mut face_grain = vec![u32::MAX; nf];
+    let mut stack: Vec<FixedFaceHandle<InnerTag>> = Vec::new();
+    for (g, cell) in gs.cells.iter().enumerate() {
+        let start = (0..cell.len())
+            .find_map(|k| left_face(&cdt, gs, cell[k], cell[(k + 1) % cell.len()]))
+            .ok_or_else(|| MeshError(format!("grain {g} has no face inside it")))?;
+        if face_grain[start.index()] != u32::MAX {
+            return Err(MeshError(format!(
+                "grain {g} overlaps grain {}",
+                face_grain[start.index()]
+            )));
+        }
+        face_grain[start.index()] = g as u32;
+        stack.push(start);
+        while let Some(f) = stack.pop() {
+            for e in cdt.face(f).adjacent_edges() {
+                if e.is_constraint_edge() {
+                    continue;
+                }
+                if let Some(nb) = e.rev().face().as_inner() {
+                    let slot = &mut face_grain[nb.fix().index()];
+                    if *slot == u32::MAX && !excluded.contains(&nb.fix()) {
+                        *slot = g as u32;
+                        stack.push(nb.fix());
+                    }
+                }
+            }
+        }
+    }
+
+    let mut triangles = Vec::with_capacity(cdt.num_inner_faces());
+    let mut triangle_grain = Vec::with_capacity(cdt.num_inner_faces());
+    for f in cdt.inner_faces() {
+        if excluded.contains(&f.fix()) {
+            continue;
+        }
+        let g = face_grain[f.fix().index()];
+        if g == u32::MAX {
+            return Err(MeshError(format!(
+                "triangle at {:?} belongs to no grain",
+                f.center()
+            )));
+        }
+        let v = f.vertices().map(|v| v.fix().index() as u32);
+        triangles.push(v);
+        triangle_grain.push(g);
+    }
+    Ok(ConformingMesh {
+        points,
+        triangles,
+        triangle_grain,
+        refinement_complete: result.refinement_complete,
+    })
+}
+
+/// The inner face on the left of the first sub-segment of constraint edge a → b.
+fn left_face(
+    cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>,
+    gs: &GrainStructure,
+    a: u32,
+    b: u32,
+) -> Option<FixedFaceHandle<InnerTag>> {
+    let (pa, pb) = (gs.vertices[a as usize], gs.vertices[b as usize]);
+    let dir = [pb[0] - pa[0], pb[1] - pa[1]];
+    let len = dir[0].hypot(dir[1]);
+    let va = cdt.vertex(FixedVertexHandle::from_index(a as usize));
+    let mut best: Option<(f64, FixedFaceHandle<InnerTag>)> = None;
+    for e in va.out_edges() {
+        if !e.is_constraint_edge() {
+            continue;
+        }
+        let t = e.to().position();
+        let d = [t.x - pa[0], t.y - pa[1]];
+        let l = d[0].hypot(d[1]);
+        // Cosine between the sub-segment and a → b; the true one is collinear (cos = 1).
+        let cos = (d[0] * dir[0] + d[1] * dir[1]) / (l * len);
+        if cos > 1.0 - 1e-9
+            && let Some(f) = e.face().as_inner()
+            && best.is_none_or(|(c, _)| cos > c)
+        {
+            best = Some((cos, f.fix()));
+        }
+    }
+    best.map(|(_, f)| f)
+}

@@ -20,7 +20,10 @@ pub fn clipped_voronoi(domain: &Domain, seeds: &[[f64; 2]]) -> GrainStructure {
     let pts: Vec<Point2<f64>> = seeds.iter().map(|p| Point2::new(p[0], p[1])).collect();
     let dt: DelaunayTriangulation<Point2<f64>> =
         DelaunayTriangulation::bulk_load_stable(pts).expect("seeds are finite");
-    let seeds: Vec<[f64; 2]> = dt.vertices().map(|v| [v.position().x, v.position().y]).collect();
+    let seeds: Vec<[f64; 2]> = dt
+        .vertices()
+        .map(|v| [v.position().x, v.position().y])
+        .collect();
 
     let mut welder = Welder::new(tol);
     let mut cells = Vec::with_capacity(seeds.len());

@@ -10,9 +10,16 @@
 use std::collections::HashSet;
 
 use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
-use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
+use spade::{
+    AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
+};
 
-use crate::grains::{Domain, GrainStructure};
+use crate::grains::{Domain, GrainStructure, dist};
+
+/// Grain edges are pre-split into pieces of about this many element sizes.
+const SPLIT_FACTOR: f64 = 1.0;
+/// Passes of quality-guarded Laplacian smoothing after refinement.
+const SMOOTHING_PASSES: usize = 3;
 
 /// A conforming triangulation of a grain structure, in mm, with shared vertices.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -38,20 +45,40 @@ pub fn mesh_grains(
     h_mm: f64,
     min_angle_deg: f64,
 ) -> Result<ConformingMesh, MeshError> {
-    let verts: Vec<Point2<f64>> = gs.vertices.iter().map(|p| Point2::new(p[0], p[1])).collect();
-    let edges: Vec<[usize; 2]> = gs
-        .edges()
-        .into_iter()
-        .map(|(a, b)| [a as usize, b as usize])
+    // Pre-split every grain edge into equal pieces of at most about h, so that refinement starts
+    // from a boundary already at the target spacing (spade's steiner points near an input vertex
+    // are protected from further splitting, which leaves skinny triangles at blunt corners).
+    let mut verts: Vec<Point2<f64>> = gs
+        .vertices
+        .iter()
+        .map(|p| Point2::new(p[0], p[1]))
         .collect();
+    let mut edges: Vec<[usize; 2]> = Vec::with_capacity(2 * gs.vertices.len());
+    for (a, b) in gs.edges() {
+        let (pa, pb) = (gs.vertices[a as usize], gs.vertices[b as usize]);
+        let n = ((dist(pa, pb) / (SPLIT_FACTOR * h_mm)).round() as usize).max(1);
+        let mut prev = a as usize;
+        for k in 1..n {
+            let t = k as f64 / n as f64;
+            verts.push(Point2::new(
+                pa[0] + t * (pb[0] - pa[0]),
+                pa[1] + t * (pb[1] - pa[1]),
+            ));
+            let id = verts.len() - 1;
+            edges.push([prev, id]);
+            prev = id;
+        }
+        edges.push([prev, b as usize]);
+    }
+    let n_input = verts.len();
     let mut conflicts = 0usize;
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
         ConstrainedDelaunayTriangulation::try_bulk_load_cdt(verts, edges, |_| conflicts += 1)
             .map_err(|e| MeshError(format!("cannot triangulate the grain graph: {e:?}")))?;
-    if conflicts > 0 || cdt.num_vertices() != gs.vertices.len() {
+    if conflicts > 0 || cdt.num_vertices() != n_input {
         return Err(MeshError(format!(
             "the grain graph is not planar ({conflicts} crossing edges, {} duplicate vertices)",
-            gs.vertices.len() - cdt.num_vertices()
+            n_input - cdt.num_vertices()
         )));
     }
     let max_area = 3f64.sqrt() / 4.0 * h_mm * h_mm;
@@ -134,6 +161,44 @@ pub fn mesh_grains(
         triangles.push(v);
         triangle_grain.push(g);
     }
+    // How each vertex may move while smoothing: grain corners never; a vertex inside a straight
+    // grain edge (two collinear constraints) slides along it; one on the disc rim slides on the
+    // circle; all others move freely.
+    let rim = match gs.domain {
+        Domain::Disc { radius_mm, .. } => Some(radius_mm),
+        Domain::Rectangle { .. } => None,
+    };
+    let mobility: Vec<Mobility> = cdt
+        .vertices()
+        .map(|v| {
+            let i = v.fix().index();
+            if i < gs.vertices.len() {
+                return Mobility::Fixed;
+            }
+            let rails: Vec<usize> = v
+                .out_edges()
+                .filter(|e| e.is_constraint_edge())
+                .map(|e| e.to().fix().index())
+                .collect();
+            match rails.as_slice() {
+                [] => Mobility::Free,
+                &[a, b] => {
+                    let (p, q, o) = (points[a], points[b], points[i]);
+                    let cross = (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
+                    let scale = dist(p, o) * dist(q, o);
+                    if let Some(r) = rim.filter(|r| (o[0].hypot(o[1]) - r).abs() < 1e-9 * r) {
+                        Mobility::Rim(a as u32, b as u32, r)
+                    } else if cross.abs() <= 1e-12 * scale {
+                        Mobility::Line(a as u32, b as u32)
+                    } else {
+                        Mobility::Fixed
+                    }
+                }
+                _ => Mobility::Fixed,
+            }
+        })
+        .collect();
+    smooth(&mut points, &triangles, &mobility, SMOOTHING_PASSES);
     Ok(ConformingMesh {
         points,
         triangles,
@@ -171,4 +236,105 @@ fn left_face(
         }
     }
     best.map(|(_, f)| f)
+}
+
+/// How a vertex may move during smoothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mobility {
+    /// A grain corner, or a junction of constraints: never moves.
+    Fixed,
+    /// On no constraint.
+    Free,
+    /// Inside a straight grain edge between these two constraint neighbours.
+    Line(u32, u32),
+    /// On the disc rim of this radius, between these two rim neighbours.
+    Rim(u32, u32, f64),
+}
+
+/// Quality-guarded Laplacian smoothing: move each free vertex to the mean of its neighbours,
+/// and each vertex inside a grain edge to the midpoint of its two neighbours along that edge
+/// (on the circle for the rim), when that raises the smallest angle of the triangles around it.
+/// Grain edges stay where they are (up to round-off along their line), so the mesh stays
+/// conforming to the grains.
+fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility], passes: usize) {
+    let nv = points.len();
+    // Vertex → incident triangles, compressed (CSR).
+    let mut start = vec![0u32; nv + 1];
+    for t in triangles {
+        for &v in t {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..nv {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut incident = vec![0u32; start[nv] as usize];
+    for (ti, t) in triangles.iter().enumerate() {
+        for &v in t {
+            incident[fill[v as usize] as usize] = ti as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    let laplacian = |points: &[[f64; 2]], v: usize| -> [f64; 2] {
+        // Each neighbour appears in two triangles of an interior star: equal weights.
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+        for &t in &incident[start[v] as usize..start[v + 1] as usize] {
+            for &u in &triangles[t as usize] {
+                if u as usize != v {
+                    sx += points[u as usize][0];
+                    sy += points[u as usize][1];
+                    n += 1.0;
+                }
+            }
+        }
+        [sx / n, sy / n]
+    };
+    let star_quality = |points: &[[f64; 2]], v: usize, at: [f64; 2]| -> f64 {
+        let mut worst = f64::INFINITY;
+        for &t in &incident[start[v] as usize..start[v + 1] as usize] {
+            let tri = triangles[t as usize];
+            let p = tri.map(|u| {
+                if u as usize == v {
+                    at
+                } else {
+                    points[u as usize]
+                }
+            });
+            let area2 = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+            if area2 <= 0.0 {
+                return f64::NEG_INFINITY;
+            }
+            let [a, b, c] = super::quality::triangle_angles_deg(p[0], p[1], p[2]);
+            worst = worst.min(a.min(b).min(c));
+        }
+        worst
+    };
+    for _ in 0..passes {
+        for v in 0..nv {
+            if start[v] == start[v + 1] {
+                continue;
+            }
+            let target = match mobility[v] {
+                Mobility::Fixed => continue,
+                Mobility::Free => laplacian(points, v),
+                Mobility::Line(a, b) => midpoint(points[a as usize], points[b as usize]),
+                Mobility::Rim(a, b, r) => {
+                    let m = midpoint(points[a as usize], points[b as usize]);
+                    let l = m[0].hypot(m[1]);
+                    [r * m[0] / l, r * m[1] / l]
+                }
+            };
+            let before = star_quality(points, v, points[v]);
+            let after = star_quality(points, v, target);
+            if after > before {
+                points[v] = target;
+            }
+        }
+    }
+}
+
+fn midpoint(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]
 }

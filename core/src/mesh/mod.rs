@@ -71,7 +71,7 @@ pub struct MeshReport {
     pub under_20_percent: f64,
     /// Full distribution of the per-triangle smallest angle.
     pub angles: AngleStats,
-    /// Smallest angle among triangles that touch no sharp grain corner, degrees.
+    /// Smallest angle among triangles farther than h from every sharp grain corner, degrees.
     pub min_angle_away_from_sharp_corners_deg: f64,
     /// Sharpest grain corner, degrees.
     pub min_corner_deg: f64,
@@ -218,6 +218,10 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
     })
 }
 
+fn centroid([a, b, c]: [[f64; 2]; 3]) -> [f64; 2] {
+    [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0]
+}
+
 fn tri_area([a, b, c]: [[f64; 2]; 3]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
 }
@@ -230,7 +234,10 @@ fn outline_area<'a>(loops: impl Iterator<Item = &'a [u32]>, points: &[[f64; 2]])
             directed.push((l[k], l[(k + 1) % l.len()]));
         }
     }
-    let mut keys: Vec<(u32, u32)> = directed.iter().map(|&(a, b)| (a.min(b), a.max(b))).collect();
+    let mut keys: Vec<(u32, u32)> = directed
+        .iter()
+        .map(|&(a, b)| (a.min(b), a.max(b)))
+        .collect();
     keys.sort_unstable();
     let once = |a: u32, b: u32| {
         let k = (a.min(b), a.max(b));
@@ -268,14 +275,19 @@ fn build_report(
             sharp_vertex[v as usize] = true;
         }
     }
-    // Grain vertices keep their index in the mesh (spade preserves the bulk-load order).
+    // "Next to a sharp corner": the triangle's centroid lies within one element size h of it.
+    let h = scene.mesh.element_size_mm;
+    let sharp_points: Vec<[f64; 2]> = (0..gs.vertices.len())
+        .filter(|&v| sharp_vertex[v])
+        .map(|v| gs.vertices[v])
+        .collect();
     let min_away = cm
         .triangles
         .iter()
         .zip(&min_angles)
         .filter(|(t, _)| {
-            !t.iter()
-                .any(|&v| (v as usize) < sharp_vertex.len() && sharp_vertex[v as usize])
+            let c = centroid(t.map(|v| cm.points[v as usize]));
+            !sharp_points.iter().any(|&p| grains::dist(p, c) <= h)
         })
         .map(|(_, &a)| a)
         .fold(f64::INFINITY, f64::min);

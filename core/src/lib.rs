@@ -7,7 +7,9 @@
 
 pub mod contact;
 pub mod grains;
+pub mod labtest;
 pub mod mesh;
+pub mod output;
 pub mod scene;
 pub mod solver;
 pub mod summary;

@@ -1,0 +1,1 @@
+//! Result files: summary.json, curve.csv, result.h5 + result.xdmf.

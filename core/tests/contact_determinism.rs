@@ -93,6 +93,36 @@ fn same_input_gives_bit_identical_forces() {
 }
 
 #[test]
+fn thread_count_does_not_change_a_bit() {
+    let in_pool = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            // Big enough for several parallel chunks.
+            let (mesh, mut cs, x, y) = shattered(60, 40, 0.05, 5);
+            let n = mesh.n_nodes();
+            let mut rng = Rng(9);
+            let v: Vec<f64> = (0..n).map(|_| rng.uniform(-100.0, 100.0)).collect();
+            let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+            let mut pl = platens(0.4);
+            let mut steps = Vec::new();
+            for _ in 0..3 {
+                steps.push(cs.compute(&x, &y, &v, &v, 1e-5, &mut fx, &mut fy, &mut pl));
+            }
+            let bits: Vec<u64> = fx.iter().chain(&fy).map(|f| f.to_bits()).collect();
+            (bits, steps)
+        })
+    };
+    let (b1, s1) = in_pool(1);
+    let (b3, s3) = in_pool(3);
+    assert!(s1[0].pairs > 8192, "only {} pairs: one chunk", s1[0].pairs);
+    assert_eq!(b1, b3);
+    assert_eq!(s1, s3);
+}
+
+#[test]
 fn forty_thousand_candidates_search_matches_brute_force_and_is_timed() {
     let (mesh, mut cs, x, y) = shattered(200, 100, 0.02, 11);
     assert_eq!(cs.candidates().len(), 40_000);

@@ -11,7 +11,8 @@
 //! potential contact for every listed pair, applies Coulomb friction with a slip spring, then
 //! the platens, and ADDS the forces into `fx`, `fy`.
 //!
-//! Everything is serial, ordered by sorted candidate pairs: bit-identical for the same input.
+//! Pairs are evaluated in parallel but summed serially in sorted pair order: bit-identical for
+//! the same input on any thread count.
 
 pub mod broad;
 pub mod exclusion;
@@ -25,6 +26,7 @@ use crate::topology::FdemMesh;
 use broad::{CellGrid, Circles};
 use exclusion::Bonds;
 use narrow::Tri;
+use rayon::prelude::*;
 
 /// Contact parameters (PHYSICS.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,6 +97,8 @@ pub struct ContactSystem {
     /// Stored slip of each (edge, platen), edge-major.
     platen_slip: Vec<f64>,
     n_platens: usize,
+    /// Per-chunk pair results (reused).
+    results: Vec<PairResult>,
 }
 
 impl ContactSystem {
@@ -129,6 +133,7 @@ impl ContactSystem {
             old_slip: Vec::new(),
             platen_slip: Vec::new(),
             n_platens: 0,
+            results: Vec::new(),
         }
     }
 
@@ -297,60 +302,41 @@ impl ContactSystem {
         }
         let p = self.params;
         step.pairs = self.pairs.len();
-        for (k, &(a, b)) in self.pairs.iter().enumerate() {
-            let (a, b) = (a as usize, b as usize);
-            let ta = Self::corners(x, y, a);
-            let tb = Self::corners(x, y, b);
-            if !boxes_overlap(&ta, &tb) {
-                self.pair_slip[k] = 0.0;
-                continue;
-            }
-            let mut c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
-            if !c.touching {
-                self.pair_slip[k] = 0.0;
-                continue;
-            }
-            step.touching += 1;
-            step.contact_energy_j += c.energy_j;
-            // Friction: normal = direction of the push on B; slip of B relative to A at the
-            // centre of pressure, by area-coordinate interpolation of the velocities.
-            let mut fnb = [0.0; 2];
-            for f in &c.fb {
-                fnb[0] += f[0];
-                fnb[1] += f[1];
-            }
-            let f_n = fnb[0].hypot(fnb[1]);
-            if f_n > 0.0 && c.weight > 0.0 {
-                let n = [fnb[0] / f_n, fnb[1] / f_n];
-                let t = [-n[1], n[0]];
-                let xc = c.centre();
-                let la = narrow::area_coordinates(&ta, narrow::twice_area(&ta), xc);
-                let lb = narrow::area_coordinates(&tb, narrow::twice_area(&tb), xc);
-                let mut dv = 0.0;
-                for i in 0..3 {
-                    let (na, nb) = (3 * a + i, 3 * b + i);
-                    dv += lb[i] * (vx[nb] * t[0] + vy[nb] * t[1])
-                        - la[i] * (vx[na] * t[0] + vy[na] * t[1]);
+        // Pairs are evaluated in parallel chunks into a reused buffer, then scattered serially
+        // in pair order: the result does not depend on the thread count.
+        if self.results.len() < CHUNK {
+            self.results.resize(CHUNK, PairResult::default());
+        }
+        let mut start = 0;
+        while start < self.pairs.len() {
+            let end = (start + CHUNK).min(self.pairs.len());
+            let results = &mut self.results[..end - start];
+            let pairs = &self.pairs[start..end];
+            let slips = &mut self.pair_slip[start..end];
+            results
+                .par_iter_mut()
+                .zip(pairs.par_iter())
+                .zip(slips.par_iter_mut())
+                .with_min_len(128)
+                .for_each(|((r, &(a, b)), slip)| {
+                    *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
+                });
+            for (r, &(a, b)) in results.iter().zip(pairs) {
+                if !r.touching {
+                    continue;
                 }
-                let k_t = p.tangential_ratio * c.stiffness;
-                let r = friction::return_map(&mut self.pair_slip[k], dv * dt, k_t, p.friction, f_n);
+                step.touching += 1;
+                step.contact_energy_j += r.energy_j;
                 step.friction_dissipated_j += r.dissipated_j;
-                step.contact_energy_j += r.stored_j;
+                let (a, b) = (a as usize, b as usize);
                 for i in 0..3 {
-                    for d in 0..2 {
-                        c.fb[i][d] += r.force * t[d] * lb[i];
-                        c.fa[i][d] -= r.force * t[d] * la[i];
-                    }
+                    fx[3 * a + i] += r.fa[i][0];
+                    fy[3 * a + i] += r.fa[i][1];
+                    fx[3 * b + i] += r.fb[i][0];
+                    fy[3 * b + i] += r.fb[i][1];
                 }
-            } else {
-                self.pair_slip[k] = 0.0;
             }
-            for i in 0..3 {
-                fx[3 * a + i] += c.fa[i][0];
-                fy[3 * a + i] += c.fa[i][1];
-                fx[3 * b + i] += c.fb[i][0];
-                fy[3 * b + i] += c.fb[i][1];
-            }
+            start = end;
         }
         self.platens(x, y, vx, vy, dt, fx, fy, platens, &mut step);
         step
@@ -414,6 +400,83 @@ impl ContactSystem {
             }
         }
     }
+}
+
+/// Pairs evaluated per parallel chunk.
+const CHUNK: usize = 4096;
+
+/// One pair's contribution in a step.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairResult {
+    fa: [[f64; 2]; 3],
+    fb: [[f64; 2]; 3],
+    energy_j: f64,
+    dissipated_j: f64,
+    touching: bool,
+}
+
+/// Normal potential contact plus Coulomb friction of triangles `a` < `b`, updating the pair's
+/// stored elastic slip `slip` (m).
+fn pair_step(
+    p: &ContactParams,
+    x: &[f64],
+    y: &[f64],
+    vx: &[f64],
+    vy: &[f64],
+    a: usize,
+    b: usize,
+    dt: f64,
+    slip: &mut f64,
+) -> PairResult {
+    let mut out = PairResult::default();
+    let ta = ContactSystem::corners(x, y, a);
+    let tb = ContactSystem::corners(x, y, b);
+    if !boxes_overlap(&ta, &tb) {
+        *slip = 0.0;
+        return out;
+    }
+    let c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
+    if !c.touching {
+        *slip = 0.0;
+        return out;
+    }
+    out.touching = true;
+    out.energy_j = c.energy_j;
+    out.fa = c.fa;
+    out.fb = c.fb;
+    // Friction: normal = direction of the push on B; slip of B relative to A at the centre of
+    // pressure, by area-coordinate interpolation of the velocities.
+    let mut fnb = [0.0; 2];
+    for f in &c.fb {
+        fnb[0] += f[0];
+        fnb[1] += f[1];
+    }
+    let f_n = fnb[0].hypot(fnb[1]);
+    if !(f_n > 0.0 && c.weight > 0.0) {
+        *slip = 0.0;
+        return out;
+    }
+    let n = [fnb[0] / f_n, fnb[1] / f_n];
+    let t = [-n[1], n[0]];
+    let xc = c.centre();
+    let la = narrow::area_coordinates(&ta, narrow::twice_area(&ta), xc);
+    let lb = narrow::area_coordinates(&tb, narrow::twice_area(&tb), xc);
+    let mut dv = 0.0;
+    for i in 0..3 {
+        let (na, nb) = (3 * a + i, 3 * b + i);
+        dv += lb[i] * (vx[nb] * t[0] + vy[nb] * t[1]) - la[i] * (vx[na] * t[0] + vy[na] * t[1]);
+    }
+    let k_t = p.tangential_ratio * c.stiffness;
+    let r = friction::return_map(slip, dv * dt, k_t, p.friction, f_n);
+    out.dissipated_j = r.dissipated_j;
+    out.energy_j += r.stored_j;
+    for i in 0..3 {
+        for d in 0..2 {
+            out.fb[i][d] += r.force * t[d] * lb[i];
+            out.fa[i][d] -= r.force * t[d] * la[i];
+        }
+    }
+    out
 }
 
 /// Whether the axis-aligned bounding boxes of two triangles overlap.

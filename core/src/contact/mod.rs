@@ -451,7 +451,7 @@ fn pair_step(
         fnb[0] += f[0];
         fnb[1] += f[1];
     }
-    let f_n = fnb[0].hypot(fnb[1]);
+    let f_n = (fnb[0] * fnb[0] + fnb[1] * fnb[1]).sqrt();
     if !(f_n > 0.0 && c.weight > 0.0) {
         *slip = 0.0;
         return out;

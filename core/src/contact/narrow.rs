@@ -99,12 +99,12 @@ struct Pass {
     hit: bool,
 }
 
-/// The three edges of contactor `c` against the potential of target `t` (twice-area `t_a2`,
-/// area-coordinate gradients `t_grad`). Adds forces into `fc` (contactor) and `ft` (target).
+/// The three edges of contactor `c` against the potential of target `t` (`lam`: area
+/// coordinates in t of c's corners; `t_grad`: gradients of t's area coordinates). Adds forces into `fc` (contactor) and `ft` (target).
 fn directed_edges(
     c: &Tri,
     t: &Tri,
-    t_a2: f64,
+    lam: &[[f64; 3]; 3],
     t_grad: &[[f64; 2]; 3],
     p_n: f64,
     fc: &mut [[f64; 2]; 3],
@@ -112,14 +112,10 @@ fn directed_edges(
     out: &mut PairContact,
 ) -> Pass {
     let mut pass = Pass::default();
+    let t_grad_norm = t_grad.map(|g| (g[0] * g[0] + g[1] * g[1]).sqrt());
     let g = [
         (t[0][0] + t[1][0] + t[2][0]) / 3.0,
         (t[0][1] + t[1][1] + t[2][1]) / 3.0,
-    ];
-    let lam = [
-        area_coordinates(t, t_a2, c[0]),
-        area_coordinates(t, t_a2, c[1]),
-        area_coordinates(t, t_a2, c[2]),
     ];
     for k in 0..3 {
         let (ip, iq) = (k, (k + 1) % 3);
@@ -156,9 +152,16 @@ fn directed_edges(
             }
         }
         cuts[nc] = s1;
-        cuts[1..nc].sort_unstable_by(|a, b| a.total_cmp(b));
+        // Insertion sort of the (at most three) interior cuts.
+        for i in 2..nc {
+            let mut j = i;
+            while j > 1 && cuts[j - 1] > cuts[j] {
+                cuts.swap(j - 1, j);
+                j -= 1;
+            }
+        }
         let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
-        let len = ex.hypot(ey);
+        let len = (ex * ex + ey * ey).sqrt();
         // Unnormalised outward normal m = ℓ·n (counter-clockwise triangle: n = (e_y, −e_x)/ℓ).
         let m = [ey, -ex];
         let (mut ip_w, mut iq_w) = (0.0, 0.0);
@@ -197,8 +200,7 @@ fn directed_edges(
                     it[i] += w * phi * l[i];
                 }
             }
-            let g = t_grad[min_mid];
-            stiff += h * len * 3.0 * g[0].hypot(g[1]);
+            stiff += h * len * 3.0 * t_grad_norm[min_mid];
         }
         // Force on contactor nodes −p_n ∫ φ N n ds = −p_n (∫ φ N ds_param) m; reaction on the
         // target by area coordinates at the same points.
@@ -233,9 +235,17 @@ pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
     }
     let ga = area_coordinate_gradients(a, a2a);
     let gb = area_coordinate_gradients(b, a2b);
+    let a_in_b = a.map(|p| area_coordinates(b, a2b, p));
+    let b_in_a = b.map(|p| area_coordinates(a, a2a, p));
+    // Separating axis: all corners of one triangle outside the same edge of the other.
+    for i in 0..3 {
+        if a_in_b.iter().all(|l| l[i] < 0.0) || b_in_a.iter().all(|l| l[i] < 0.0) {
+            return out;
+        }
+    }
     let (mut fa, mut fb) = ([[0.0; 2]; 3], [[0.0; 2]; 3]);
-    let ab = directed_edges(a, b, a2b, &gb, p_n, &mut fa, &mut fb, &mut out);
-    let ba = directed_edges(b, a, a2a, &ga, p_n, &mut fb, &mut fa, &mut out);
+    let ab = directed_edges(a, b, &a_in_b, &gb, p_n, &mut fa, &mut fb, &mut out);
+    let ba = directed_edges(b, a, &b_in_a, &ga, p_n, &mut fb, &mut fa, &mut out);
     if !(ab.hit || ba.hit) {
         return out;
     }

@@ -2,7 +2,8 @@
 //! (Munjiza 2004, ch. 3, NBS idea; PHYSICS.md §5).
 //!
 //! Each candidate triangle is bounded by the circle about its centroid through its farthest
-//! corner (radius r ≤ circumradius). A pair is kept when |c_i − c_j| ≤ r_i + r_j + 2·skin.
+//! corner (radius r; PHYSICS.md names the circumradius, which this replaces because it is
+//! tighter for obtuse triangles and just as safe). A pair is kept when |c_i − c_j| ≤ r_i + r_j + 2·skin.
 //! While no node has moved more than `skin` since the search, every triangle stays inside its
 //! circle grown by `skin`, so every pair that can touch is already in the list and the search
 //! need not rerun. Cells are 2·(r_max + skin) wide, so a partner always lies in the same or a
@@ -37,6 +38,11 @@ impl Circles {
 }
 
 impl CellGrid {
+    /// Capacity of the scratch buffer (elements).
+    pub fn capacity(&self) -> usize {
+        self.keys.capacity()
+    }
+
     /// All pairs `(i, j)`, i < j, of circles within reach (`Circles::near`) for which
     /// `allowed(i, j)` holds, appended to `out` in an order that depends only on the input
     /// (the caller sorts them).
@@ -52,13 +58,22 @@ impl CellGrid {
             return;
         }
         let r_max = c.r.iter().cloned().fold(0.0, f64::max);
-        let cell = 2.0 * (r_max + skin);
-        let (mut x0, mut y0, mut x1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
+        let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for i in 0..n {
             x0 = x0.min(c.cx[i]);
             y0 = y0.min(c.cy[i]);
             x1 = x1.max(c.cx[i]);
+            y1 = y1.max(c.cy[i]);
         }
+        // Cells at least 2·(r_max + skin) wide; wider only when a piece flew so far that the
+        // grid would exceed 2²⁰ cells a side (wider cells stay correct, just slower).
+        let extent = (x1 - x0).max(y1 - y0);
+        let cell = (2.0 * (r_max + skin)).max(extent / (1u64 << 20) as f64);
+        assert!(
+            cell.is_finite() && cell > 0.0,
+            "contact search: non-finite or degenerate positions (cell size {cell} m)"
+        );
         let ncol = ((x1 - x0) / cell).floor() as u64 + 1;
         let col_row = |i: usize| {
             let ix = ((c.cx[i] - x0) / cell).floor() as u64;

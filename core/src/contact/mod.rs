@@ -179,6 +179,22 @@ impl ContactSystem {
         self.searches
     }
 
+    /// Total capacity (elements) of the buffers `compute` reuses: unchanged between warm steps
+    /// means `compute` did not allocate (tested).
+    pub fn buffer_capacity(&self) -> usize {
+        self.circles.cx.capacity()
+            + self.circles.cy.capacity()
+            + self.circles.r.capacity()
+            + self.grid.capacity()
+            + self.scratch_pairs.capacity()
+            + self.pairs.capacity()
+            + self.pair_slip.capacity()
+            + self.old_pairs.capacity()
+            + self.old_slip.capacity()
+            + self.platen_slip.capacity()
+            + self.results.capacity()
+    }
+
     /// Whether triangles `a`, `b` may interact (not held by intact joints).
     pub fn may_touch(&self, a: usize, b: usize) -> bool {
         a != b && self.bonds.may_touch(a, b)
@@ -259,6 +275,12 @@ impl ContactSystem {
             };
             self.pairs.push(p);
             self.pair_slip.push(slip);
+        }
+        // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
+        let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
+        if spare < live {
+            self.old_pairs.reserve_exact(live - self.old_pairs.len());
+            self.old_slip.reserve_exact(live - self.old_slip.len());
         }
         for &t in &self.candidates {
             for n in FdemMesh::tri_nodes(t as usize) {

@@ -29,9 +29,9 @@ fn random_soup(rng: &mut Rng, n: usize, size: f64, side: f64) -> Triangulation {
     for k in 0..n {
         let (cx, cy) = (rng.uniform(0.0, side), rng.uniform(0.0, side));
         let s = size * rng.uniform(0.2, 1.0);
-        let th = rng.uniform(0.0, 6.283);
+        let th = rng.uniform(0.0, std::f64::consts::TAU);
         for j in 0..3 {
-            let a = th + j as f64 * 2.094 + rng.uniform(-0.5, 0.5);
+            let a = th + j as f64 * std::f64::consts::TAU / 3.0 + rng.uniform(-0.5, 0.5);
             t.points.push([cx + s * a.cos(), cy + s * a.sin()]);
         }
         let b = 3 * k as u32;

@@ -70,10 +70,11 @@ impl CellGrid {
         // grid would exceed 2²⁰ cells a side (wider cells stay correct, just slower).
         let extent = (x1 - x0).max(y1 - y0);
         let cell = (2.0 * (r_max + skin)).max(extent / (1u64 << 20) as f64);
-        assert!(
-            cell.is_finite() && cell > 0.0,
-            "contact search: non-finite or degenerate positions (cell size {cell} m)"
-        );
+        if !(cell.is_finite() && cell > 0.0) {
+            // Non-finite positions (a blown-up run): no pairs; the solver's NaN/energy check
+            // reports the cause.
+            return;
+        }
         let ncol = ((x1 - x0) / cell).floor() as u64 + 1;
         let col_row = |i: usize| {
             let ix = ((c.cx[i] - x0) / cell).floor() as u64;

@@ -12,7 +12,7 @@
 //! ```
 //! Flat contact, equal altitudes H: σ = 3 p_n d (2/H), so d = σH/(6 p_n) (see `narrow`).
 
-use grainfrac_core::contact::narrow::{Tri, triangle_pair};
+use grainfrac_core::contact::narrow::{Tri, node_stiffness_bound, triangle_pair};
 
 const P_N: f64 = 1e10;
 const L: f64 = 0.1;
@@ -138,4 +138,51 @@ fn force_is_the_gradient_of_the_contact_energy() {
             }
         }
     }
+}
+
+#[test]
+fn nodal_stiffness_stays_below_the_time_step_bound() {
+    // Finite-difference diagonal stiffness −∂f_i/∂x_i of every node over many random overlaps,
+    // against node_stiffness_bound (the number the solver's stable Δt uses).
+    let mut seed = 5u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut worst, mut tested) = (0.0f64, 0);
+    for _ in 0..300 {
+        let (th, sx, sy) = (rnd() * 6.3, 0.1 * rnd() - 0.05, 0.1 * rnd() - 0.05);
+        let (cs, sn) = (th.cos(), th.sin());
+        let s = 0.5 + rnd();
+        let b: Tri = [[0.0, 0.0], [0.09, 0.01], [0.03, 0.07]].map(|p| {
+            [
+                0.5 + sx + s * (cs * p[0] - sn * p[1]),
+                0.5 + sy + s * (sn * p[0] + cs * p[1]),
+            ]
+        });
+        let a: Tri = [[0.45, 0.45], [0.6, 0.47], [0.5, 0.56]];
+        if !triangle_pair(&a, &b, P_N).touching {
+            continue;
+        }
+        tested += 1;
+        let bound = node_stiffness_bound(&a, P_N).max(node_stiffness_bound(&b, P_N));
+        let h = 1e-8;
+        for i in 0..3 {
+            for d in 0..2 {
+                let f = |delta: f64| {
+                    let mut aa = a;
+                    aa[i][d] += delta;
+                    triangle_pair(&aa, &b, P_N).fa[i][d]
+                };
+                let k = -(f(h) - f(-h)) / (2.0 * h);
+                worst = worst.max(k / bound);
+            }
+        }
+    }
+    eprintln!("{tested} overlaps: largest diagonal stiffness = {worst:.3} × bound");
+    assert!(tested > 50);
+    assert!(worst <= 1.0, "stiffness {worst} × the bound");
+    assert!(worst > 0.05, "the bound is uselessly loose: {worst}");
 }

@@ -159,6 +159,20 @@ impl ContactSystem {
         self.needs_search = true;
     }
 
+    /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of
+    /// [`narrow::node_stiffness_bound`] over all triangles (any may become a candidate) and the
+    /// platen's p_n/2. Use it with the nodal mass in the stable time step (PHYSICS.md §6).
+    pub fn max_node_stiffness(mesh: &FdemMesh, params: &ContactParams) -> f64 {
+        (0..mesh.n_triangles())
+            .map(|t| {
+                narrow::node_stiffness_bound(
+                    &Self::corners(&mesh.node_x, &mesh.node_y, t),
+                    params.penalty_pa,
+                )
+            })
+            .fold(0.5 * params.penalty_pa, f64::max)
+    }
+
     /// The parameters.
     pub fn params(&self) -> &ContactParams {
         &self.params

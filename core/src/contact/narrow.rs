@@ -60,6 +60,20 @@ pub fn area_coordinate_gradients(t: &Tri, a2: f64) -> [[f64; 2]; 3] {
     g
 }
 
+/// Upper estimate of the nodal contact stiffness triangle `t` can present, N/m per m: a node of
+/// an edge of length ℓ pressed flat onto a triangle of altitude H feels 1.5 p_n ℓ/H from each
+/// side of the symmetric treatment, so k ≤ 3 p_n ℓ_max/H_min = 3 p_n ℓ_max²/(2A). For the
+/// solver's stable time step (PHYSICS.md §6); ≈ 3.5 p_n for an equilateral triangle.
+pub fn node_stiffness_bound(t: &Tri, p_n: f64) -> f64 {
+    let l2 = (0..3)
+        .map(|k| {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
+        })
+        .fold(0.0, f64::max);
+    3.0 * p_n * l2 / twice_area(t).abs()
+}
+
 /// Contact of one triangle pair (A, B): node forces, energy, and what friction needs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairContact {

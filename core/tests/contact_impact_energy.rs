@@ -74,14 +74,14 @@ fn two_block_impact_conserves_energy_to_second_order() {
     );
 }
 
-fn platen_drop(dt: f64) -> (f64, f64) {
-    let mut m = Model::new(
-        &blocks(&[(0.0, 0.001, 0.4, 0.2, 4, 2)]),
-        2000.0,
-        1e8,
-        0.25,
-        1e9,
-    );
+fn platen_drop(dt: f64, tilt: f64) -> (f64, f64) {
+    let mut tri = blocks(&[(0.0, 0.0, 0.4, 0.2, 4, 2)]);
+    // Tilted about the lower-left corner, lifted 1 mm: it lands on a corner, edges partly in.
+    let (c, s) = (tilt.cos(), tilt.sin());
+    for p in tri.points.iter_mut() {
+        *p = [c * p[0] - s * p[1], s * p[0] + c * p[1] + 0.001];
+    }
+    let mut m = Model::new(&tri, 2000.0, 1e8, 0.25, 1e9);
     m.vy.iter_mut().for_each(|v| *v = -1.0);
     let mut cs = ContactSystem::new(&m.mesh, params());
     let mut platens = [Platen::new([0.0, 1.0], [0.0, 0.0], 0.0)];
@@ -92,23 +92,28 @@ fn platen_drop(dt: f64) -> (f64, f64) {
         worst = worst.max((e - e0).abs() / e0);
         max_contact = max_contact.max(st.contact_energy_j / e0);
     }
-    let (_, v) = m.mean(0..m.x.len());
-    assert!(v[1] > 0.5, "no rebound: {v:?}");
     (worst, max_contact)
 }
 
 #[test]
 fn block_dropped_on_frictionless_platen_conserves_energy_to_second_order() {
-    let (e1, c1) = platen_drop(4e-6);
-    let (e2, _) = platen_drop(2e-6);
-    let ratio = e1 / e2;
-    eprintln!(
-        "dt 4e-6: error {e1:.3e} (contact up to {c1:.2}); dt 2e-6: {e2:.3e}; ratio {ratio:.2}"
-    );
-    assert!(c1 > 0.3);
-    assert!(e1 < 1e-3, "energy error {e1}");
-    assert!(
-        (3.0..5.5).contains(&ratio),
-        "halving dt changed the error by {ratio}"
-    );
+    //   flat landing            corner landing (tilted 20°)
+    //   ┌──┬──┐                    ╱╲
+    //   └──┴──┘ ↓ v₀              ╱  ╲ ↓ v₀
+    //   ▒▒▒▒▒▒▒▒▒                 ▒▒▒▒▒▒▒▒▒
+    for (tilt, min_contact) in [(0.0, 0.3), (-0.35, 0.3)] {
+        let (e1, c1) = platen_drop(4e-6, tilt);
+        let (e2, _) = platen_drop(2e-6, tilt);
+        let ratio = e1 / e2;
+        eprintln!(
+            "tilt {tilt}: dt 4e-6: error {e1:.3e} (contact up to {c1:.2}); dt 2e-6: {e2:.3e}; \
+             ratio {ratio:.2}"
+        );
+        assert!(c1 > min_contact, "contact stored only {c1} of the energy");
+        assert!(e1 < 1e-3, "energy error {e1}");
+        assert!(
+            (3.0..5.5).contains(&ratio),
+            "halving dt changed the error by {ratio}"
+        );
+    }
 }

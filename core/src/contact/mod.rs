@@ -5,8 +5,9 @@
 //! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint.
 //! Pairs bonded by intact joints never interact ([`exclusion`]).
 //!
-//! One call of [`ContactSystem::compute`] per time step, after the positions are updated and
-//! before the velocity update: it reruns the broad phase only when some candidate node has moved
+//! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
+//! for every joint that broke in that update; then one call of [`ContactSystem::compute`] with
+//! x_n and the current (half-step) velocities, before the velocity update: it reruns the broad phase only when some candidate node has moved
 //! more than the Verlet skin since the last search (or after a joint broke), evaluates Munjiza's
 //! potential contact for every listed pair, applies Coulomb friction with a slip spring, then
 //! the platens, and ADDS the forces into `fx`, `fy`.
@@ -31,8 +32,10 @@ use rayon::prelude::*;
 /// Contact parameters (PHYSICS.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
-    /// Normal penalty p_n, Pa: the potential's scale (narrow phase) and the platen pressure per
-    /// penetration-over-edge-length.
+    /// Normal penalty p_n, Pa: the potential's scale (narrow phase: flat contact pressure
+    /// σ = 3 p_n d (1/H_A + 1/H_B)) and the platen pressure p_n·δ/ℓ. For a crack closing as
+    /// stiffly as its joint was (σ = (p/h)·o, PHYSICS.md §4) take p_n ≈ p·H/(6h), about 0.14 p
+    /// on equilateral triangles; the nodal stiffness is then about that of the joints.
     pub penalty_pa: f64,
     /// Tangential penalty ratio p_t/p_n of the elastic slip spring (≈ 0.1).
     pub tangential_ratio: f64,

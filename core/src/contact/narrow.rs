@@ -9,8 +9,8 @@
 //!
 //! The force is the exact gradient of that energy, written as Munjiza's boundary form:
 //! * on each contactor edge, f = −p_n ∫ φ_T n ds (n the edge's outward normal), integrated
-//!   exactly over the part of the edge inside T (φ_T is piecewise linear there, so Simpson's
-//!   rule on each linear piece is exact) and shared by the edge's two nodes with their linear
+//!   exactly over the part of the edge inside T (φ_T is piecewise linear there: closed-form
+//!   integrals on each linear piece) and shared by the edge's two nodes with their linear
 //!   shape functions;
 //! * the equal and opposite reaction goes to the target's nodes by their area coordinates at
 //!   every point of the segment, so action and reaction act at the same points: zero net force
@@ -181,40 +181,42 @@ fn directed_edges(
         let (mut ip_w, mut iq_w) = (0.0, 0.0);
         let mut it = [0.0; 3];
         let mut stiff = 0.0;
+        // φ is linear on each piece and continuous at the cuts, so each integral of φ times a
+        // linear function g over [sa, sb] is exact as h/6·(φa(2ga + gb) + φb(ga + 2gb)).
+        let at = |s: f64| {
+            let l = [
+                lp[0] + s * (lq[0] - lp[0]),
+                lp[1] + s * (lq[1] - lp[1]),
+                lp[2] + s * (lq[2] - lp[2]),
+            ];
+            (l, 3.0 * l[0].min(l[1]).min(l[2]).max(0.0))
+        };
+        let (mut la, mut phia) = at(cuts[0]);
         for piece in 0..nc {
             let (sa, sb) = (cuts[piece], cuts[piece + 1]);
+            let (lb, phib) = at(sb);
             let h = sb - sa;
-            if h <= 0.0 {
-                continue;
-            }
-            let mut min_mid = 0;
-            for (s, w) in [
-                (sa, h / 6.0),
-                (0.5 * (sa + sb), 4.0 * h / 6.0),
-                (sb, h / 6.0),
-            ] {
-                let l = [
-                    lp[0] + s * (lq[0] - lp[0]),
-                    lp[1] + s * (lq[1] - lp[1]),
-                    lp[2] + s * (lq[2] - lp[2]),
-                ];
-                let mut j = 0;
-                for i in 1..3 {
-                    if l[i] < l[j] {
-                        j = i;
-                    }
-                }
-                if w > h / 5.0 {
-                    min_mid = j;
-                }
-                let phi = 3.0 * l[j].max(0.0);
-                ip_w += w * phi * (1.0 - s);
-                iq_w += w * phi * s;
+            if h > 0.0 {
+                let w = h / 6.0;
+                ip_w += w
+                    * (phia * (2.0 * (1.0 - sa) + (1.0 - sb))
+                        + phib * ((1.0 - sa) + 2.0 * (1.0 - sb)));
+                iq_w += w * (phia * (2.0 * sa + sb) + phib * (sa + 2.0 * sb));
                 for i in 0..3 {
-                    it[i] += w * phi * l[i];
+                    it[i] += w * (phia * (2.0 * la[i] + lb[i]) + phib * (la[i] + 2.0 * lb[i]));
                 }
+                // The piece's minimum coordinate, read at its midpoint.
+                let mid = [la[0] + lb[0], la[1] + lb[1], la[2] + lb[2]];
+                let j = if mid[0] <= mid[1] && mid[0] <= mid[2] {
+                    0
+                } else if mid[1] <= mid[2] {
+                    1
+                } else {
+                    2
+                };
+                stiff += h * len * 3.0 * t_grad_norm[j];
             }
-            stiff += h * len * 3.0 * t_grad_norm[min_mid];
+            (la, phia) = (lb, phib);
         }
         // Force on contactor nodes −p_n ∫ φ N n ds = −p_n (∫ φ N ds_param) m; reaction on the
         // target by area coordinates at the same points.

@@ -352,14 +352,24 @@ impl ContactSystem {
             let results = &mut self.results[..end - start];
             let pairs = &self.pairs[start..end];
             let slips = &mut self.pair_slip[start..end];
-            results
-                .par_iter_mut()
-                .zip(pairs.par_iter())
-                .zip(slips.par_iter_mut())
-                .with_min_len(128)
-                .for_each(|((r, &(a, b)), slip)| {
-                    *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
-                });
+            let work = |((r, &(a, b)), slip): ((&mut PairResult, &(u32, u32)), &mut f64)| {
+                *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
+            };
+            if pairs.len() < PARALLEL_MIN {
+                // Too little work to be worth waking the pool (same function, same bits).
+                results
+                    .iter_mut()
+                    .zip(pairs)
+                    .zip(slips.iter_mut())
+                    .for_each(work);
+            } else {
+                results
+                    .par_iter_mut()
+                    .zip(pairs.par_iter())
+                    .zip(slips.par_iter_mut())
+                    .with_min_len(128)
+                    .for_each(work);
+            }
             for (r, &(a, b)) in results.iter().zip(pairs) {
                 if !r.touching {
                     continue;
@@ -443,6 +453,9 @@ impl ContactSystem {
 
 /// Pairs evaluated per parallel chunk.
 const CHUNK: usize = 4096;
+
+/// Below this many pairs in a chunk, evaluate serially.
+const PARALLEL_MIN: usize = 512;
 
 /// One pair's contribution in a step.
 #[derive(Debug, Clone, Copy, Default)]

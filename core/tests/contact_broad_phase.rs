@@ -201,3 +201,50 @@ fn verlet_list_is_reused_until_motion_exceeds_the_skin() {
     assert_eq!(first_rerun, Some(101));
     assert_eq!(cs.searches(), 2);
 }
+
+#[test]
+fn intact_block_under_random_strain_feels_no_contact() {
+    //   ┌──┬──┐   nodes jostled by ±2 % of h with every joint intact: neighbours overlap
+    //   │ ╱│╲ │   (edge- and vertex-sharing), but intact joints exclude them, so contact adds
+    //   └──┴──┘   nothing; the joints alone carry that deformation.
+    let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.0, 0.5, 10, 5));
+    let mut cs = ContactSystem::new(&mesh, params(0.05));
+    let mut rng = Rng(99);
+    let h = 0.1;
+    let x: Vec<f64> = mesh
+        .node_x
+        .iter()
+        .map(|v| v + rng.uniform(-0.02, 0.02) * h)
+        .collect();
+    let y: Vec<f64> = mesh
+        .node_y
+        .iter()
+        .map(|v| v + rng.uniform(-0.02, 0.02) * h)
+        .collect();
+    let n = mesh.n_nodes();
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let v = vec![0.0; n];
+    let st = cs.compute(&x, &y, &v, &v, 1e-6, &mut fx, &mut fy, &mut []);
+    assert!(st.pairs > 0);
+    assert_eq!(st.touching, 0);
+    assert!(fx.iter().chain(&fy).all(|f| *f == 0.0));
+    // Without the exclusion the same configuration would touch: check through the narrow phase.
+    let mut overlapping_neighbours = 0;
+    for a in 0..mesh.n_triangles() {
+        for b in a + 1..mesh.n_triangles() {
+            let tri = |t: usize| {
+                let [i, j, k] = FdemMesh::tri_nodes(t);
+                [[x[i], y[i]], [x[j], y[j]], [x[k], y[k]]]
+            };
+            if !cs.may_touch(a, b)
+                && grainfrac_core::contact::narrow::triangle_pair(&tri(a), &tri(b), 1e9).touching
+            {
+                overlapping_neighbours += 1;
+            }
+        }
+    }
+    assert!(
+        overlapping_neighbours > 20,
+        "only {overlapping_neighbours} bonded overlaps"
+    );
+}

@@ -146,7 +146,7 @@ fn intact_joints_hold_pairs_out_and_a_block_at_rest_feels_no_contact() {
     let after = cs.candidates().len();
     cs.activate_broken(&mesh, c); // a second call for the same joint changes nothing
     assert_eq!(cs.candidates().len(), after);
-    assert!(after <= before + 2);
+    assert!(after >= before);
     let step = cs.compute(
         &mesh.node_x,
         &mesh.node_y,

@@ -111,6 +111,16 @@ impl Bonds {
         }
     }
 
+    /// Triangles owning a copy of `node`'s vertex (its fan), in node order.
+    pub fn fan(&self, node: usize) -> impl Iterator<Item = u32> + '_ {
+        let v = self.vertex[node] as usize;
+        let (s, e) = (
+            self.vertex_start[v] as usize,
+            self.vertex_start[v + 1] as usize,
+        );
+        self.vertex_nodes[s..e].iter().map(|&n| n / 3)
+    }
+
     /// Whether joint `c` is broken.
     pub fn is_broken(&self, c: usize) -> bool {
         self.broken[c]

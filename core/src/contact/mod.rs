@@ -2,7 +2,8 @@
 //! rigid platens (PHYSICS.md §5; Munjiza 2004, ch. 2–3).
 //!
 //! Candidates are the triangles on a free surface: those owning a `boundary_edges` entry and,
-//! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint.
+//! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint, each
+//! with the triangles that touch that face at one of its end vertices.
 //! Pairs bonded by intact joints never interact ([`exclusion`]).
 //!
 //! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
@@ -106,22 +107,14 @@ pub struct ContactSystem {
 
 impl ContactSystem {
     /// Contact for `mesh` with every joint intact: candidates are the triangles owning
-    /// `mesh.boundary_edges`.
+    /// `mesh.boundary_edges` and the triangles sharing those edges' end vertices.
     pub fn new(mesh: &FdemMesh, params: ContactParams) -> Self {
         let nt = mesh.n_triangles();
-        let mut is_candidate = vec![false; nt];
-        let mut candidates = Vec::new();
-        for &(t, _) in &mesh.boundary_edges {
-            if !is_candidate[t as usize] {
-                is_candidate[t as usize] = true;
-                candidates.push(t);
-            }
-        }
-        ContactSystem {
+        let mut sys = ContactSystem {
             params,
             bonds: Bonds::new(mesh),
-            is_candidate,
-            candidates,
+            is_candidate: vec![false; nt],
+            candidates: Vec::new(),
             edges: mesh.boundary_edges.clone(),
             x_search: vec![0.0; mesh.n_nodes()],
             y_search: vec![0.0; mesh.n_nodes()],
@@ -137,11 +130,35 @@ impl ContactSystem {
             platen_slip: Vec::new(),
             n_platens: 0,
             results: Vec::new(),
+        };
+        for &(t, k) in &mesh.boundary_edges {
+            sys.add_face(t, k);
+        }
+        sys
+    }
+
+    /// Make the face (triangle `t`, local edge `k`) a contact surface: its triangle and every
+    /// triangle in the fans of its two end vertices become candidates. The fan triangles that
+    /// touch the surface only at a vertex complete the potential there: without them a piece
+    /// pressed in at a vertex would meet the one-sided contribution of their neighbours'
+    /// interior edges, and nothing of their own.
+    fn add_face(&mut self, t: u32, k: u8) {
+        let ends = [
+            3 * t as usize + k as usize,
+            3 * t as usize + (k as usize + 1) % 3,
+        ];
+        for node in ends {
+            for f in self.bonds.fan(node) {
+                if !self.is_candidate[f as usize] {
+                    self.is_candidate[f as usize] = true;
+                    self.candidates.push(f);
+                }
+            }
         }
     }
 
-    /// Joint `cohesive` has broken: both its faces become candidates (triangles and edges) and
-    /// the pair across it may now interact. Forces a new search at the next `compute`.
+    /// Joint `cohesive` has broken: both its faces become candidates (triangles, with their end
+    /// vertices' fans, and edges) and the pair across it may now interact. Forces a new search at the next `compute`.
     /// Calling it again for the same joint does nothing.
     pub fn activate_broken(&mut self, mesh: &FdemMesh, cohesive: usize) {
         if !self.bonds.break_joint(cohesive) {
@@ -150,10 +167,7 @@ impl ContactSystem {
         let [ap, _, _, bq] = mesh.coh_nodes[cohesive];
         let [ta, tb] = mesh.coh_tris[cohesive];
         for (t, k) in [(ta, (ap % 3) as u8), (tb, (bq % 3) as u8)] {
-            if !self.is_candidate[t as usize] {
-                self.is_candidate[t as usize] = true;
-                self.candidates.push(t);
-            }
+            self.add_face(t, k);
             self.edges.push((t, k));
             for _ in 0..self.n_platens {
                 self.platen_slip.push(0.0);

@@ -15,6 +15,26 @@
 //!
 //! Pairs are evaluated in parallel but summed serially in sorted pair order: bit-identical for
 //! the same input on any thread count.
+//!
+//! ```
+//! use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+//! use grainfrac_core::topology::{FdemMesh, structured_rectangle};
+//!
+//! let mesh = FdemMesh::from_triangulation(&structured_rectangle(0.4, 0.2, 4, 2));
+//! let params = ContactParams { penalty_pa: 1e10, tangential_ratio: 0.1, friction: 0.5, skin_m: 1e-3 };
+//! let mut contact = ContactSystem::new(&mesh, params);
+//! // A bottom platen pushed 1 µm into the specimen.
+//! let mut platens = [Platen::new([0.0, 1.0], [0.0, 1e-6], 0.5)];
+//! let n = mesh.n_nodes();
+//! let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+//! let v = vec![0.0; n];
+//! // Each step: internal forces into fx, fy; activate_broken(&mesh, c) for joints that broke;
+//! let step = contact.compute(&mesh.node_x, &mesh.node_y, &v, &v, 1e-7, &mut fx, &mut fy, &mut platens);
+//! // ... then v += f/m·dt, x += v·dt. The platen's reaction is the measured load:
+//! // p_n·δ per bottom edge (4 of them), plus a sliver of the two side edges.
+//! assert!((platens[0].force[1] / (-1e10 * 1e-6 * 4.0) - 1.0).abs() < 1e-5);
+//! assert!(step.contact_energy_j > 0.0);
+//! ```
 
 pub mod broad;
 pub mod exclusion;
@@ -107,8 +127,24 @@ pub struct ContactSystem {
 
 impl ContactSystem {
     /// Contact for `mesh` with every joint intact: candidates are the triangles owning
-    /// `mesh.boundary_edges` and the triangles sharing those edges' end vertices.
+    /// `mesh.boundary_edges` and the triangles sharing those edges' end vertices. Panics on
+    /// non-finite or negative parameters (p_n must be > 0).
     pub fn new(mesh: &FdemMesh, params: ContactParams) -> Self {
+        assert!(
+            params.penalty_pa > 0.0
+                && params.tangential_ratio >= 0.0
+                && params.friction >= 0.0
+                && params.skin_m >= 0.0
+                && [
+                    params.penalty_pa,
+                    params.tangential_ratio,
+                    params.friction,
+                    params.skin_m
+                ]
+                .iter()
+                .all(|v| v.is_finite()),
+            "contact parameters must be finite, p_n > 0 and the rest ≥ 0: {params:?}"
+        );
         let nt = mesh.n_triangles();
         let mut sys = ContactSystem {
             params,

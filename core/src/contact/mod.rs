@@ -2,16 +2,39 @@
 //! rigid platens (PHYSICS.md §5; Munjiza 2004, ch. 2–3).
 //!
 //! Candidates are the triangles on a free surface: those owning a `boundary_edges` entry and,
-//! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint.
+//! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint, each
+//! with the triangles that touch that face at one of its end vertices.
 //! Pairs bonded by intact joints never interact ([`exclusion`]).
 //!
-//! One call of [`ContactSystem::compute`] per time step, after the positions are updated and
-//! before the velocity update: it reruns the broad phase only when some candidate node has moved
+//! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
+//! for every joint that broke in that update; then one call of [`ContactSystem::compute`] with
+//! x_n and the current (half-step) velocities, before the velocity update: it reruns the broad phase only when some candidate node has moved
 //! more than the Verlet skin since the last search (or after a joint broke), evaluates Munjiza's
 //! potential contact for every listed pair, applies Coulomb friction with a slip spring, then
 //! the platens, and ADDS the forces into `fx`, `fy`.
 //!
-//! Everything is serial, ordered by sorted candidate pairs: bit-identical for the same input.
+//! Pairs are evaluated in parallel but summed serially in sorted pair order: bit-identical for
+//! the same input on any thread count.
+//!
+//! ```
+//! use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+//! use grainfrac_core::topology::{FdemMesh, structured_rectangle};
+//!
+//! let mesh = FdemMesh::from_triangulation(&structured_rectangle(0.4, 0.2, 4, 2));
+//! let params = ContactParams { penalty_pa: 1e10, tangential_ratio: 0.1, friction: 0.5, skin_m: 1e-3 };
+//! let mut contact = ContactSystem::new(&mesh, params);
+//! // A bottom platen pushed 1 µm into the specimen.
+//! let mut platens = [Platen::new([0.0, 1.0], [0.0, 1e-6], 0.5)];
+//! let n = mesh.n_nodes();
+//! let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+//! let v = vec![0.0; n];
+//! // Each step: internal forces into fx, fy; activate_broken(&mesh, c) for joints that broke;
+//! let step = contact.compute(&mesh.node_x, &mesh.node_y, &v, &v, 1e-7, &mut fx, &mut fy, &mut platens);
+//! // ... then v += f/m·dt, x += v·dt. The platen's reaction is the measured load:
+//! // p_n·δ per bottom edge (4 of them), plus a sliver of the two side edges.
+//! assert!((platens[0].force[1] / (-1e10 * 1e-6 * 4.0) - 1.0).abs() < 1e-5);
+//! assert!(step.contact_energy_j > 0.0);
+//! ```
 
 pub mod broad;
 pub mod exclusion;
@@ -25,12 +48,15 @@ use crate::topology::FdemMesh;
 use broad::{CellGrid, Circles};
 use exclusion::Bonds;
 use narrow::Tri;
+use rayon::prelude::*;
 
 /// Contact parameters (PHYSICS.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
-    /// Normal penalty p_n, Pa: the potential's scale (narrow phase) and the platen pressure per
-    /// penetration-over-edge-length.
+    /// Normal penalty p_n, Pa: the potential's scale (narrow phase: flat contact pressure
+    /// σ = 3 p_n d (1/H_A + 1/H_B)) and the platen pressure p_n·δ/ℓ. For a crack closing as
+    /// stiffly as its joint was (σ = (p/h)·o, PHYSICS.md §4) take p_n ≈ p·H/(6h), about 0.14 p
+    /// on equilateral triangles; the nodal stiffness is then about that of the joints.
     pub penalty_pa: f64,
     /// Tangential penalty ratio p_t/p_n of the elastic slip spring (≈ 0.1).
     pub tangential_ratio: f64,
@@ -95,26 +121,36 @@ pub struct ContactSystem {
     /// Stored slip of each (edge, platen), edge-major.
     platen_slip: Vec<f64>,
     n_platens: usize,
+    /// Per-chunk pair results (reused).
+    results: Vec<PairResult>,
 }
 
 impl ContactSystem {
     /// Contact for `mesh` with every joint intact: candidates are the triangles owning
-    /// `mesh.boundary_edges`.
+    /// `mesh.boundary_edges` and the triangles sharing those edges' end vertices. Panics on
+    /// non-finite or negative parameters (p_n must be > 0).
     pub fn new(mesh: &FdemMesh, params: ContactParams) -> Self {
+        assert!(
+            params.penalty_pa > 0.0
+                && params.tangential_ratio >= 0.0
+                && params.friction >= 0.0
+                && params.skin_m >= 0.0
+                && [
+                    params.penalty_pa,
+                    params.tangential_ratio,
+                    params.friction,
+                    params.skin_m
+                ]
+                .iter()
+                .all(|v| v.is_finite()),
+            "contact parameters must be finite, p_n > 0 and the rest ≥ 0: {params:?}"
+        );
         let nt = mesh.n_triangles();
-        let mut is_candidate = vec![false; nt];
-        let mut candidates = Vec::new();
-        for &(t, _) in &mesh.boundary_edges {
-            if !is_candidate[t as usize] {
-                is_candidate[t as usize] = true;
-                candidates.push(t);
-            }
-        }
-        ContactSystem {
+        let mut sys = ContactSystem {
             params,
             bonds: Bonds::new(mesh),
-            is_candidate,
-            candidates,
+            is_candidate: vec![false; nt],
+            candidates: Vec::new(),
             edges: mesh.boundary_edges.clone(),
             x_search: vec![0.0; mesh.n_nodes()],
             y_search: vec![0.0; mesh.n_nodes()],
@@ -129,11 +165,36 @@ impl ContactSystem {
             old_slip: Vec::new(),
             platen_slip: Vec::new(),
             n_platens: 0,
+            results: Vec::new(),
+        };
+        for &(t, k) in &mesh.boundary_edges {
+            sys.add_face(t, k);
+        }
+        sys
+    }
+
+    /// Make the face (triangle `t`, local edge `k`) a contact surface: its triangle and every
+    /// triangle in the fans of its two end vertices become candidates. The fan triangles that
+    /// touch the surface only at a vertex complete the potential there: without them a piece
+    /// pressed in at a vertex would meet the one-sided contribution of their neighbours'
+    /// interior edges, and nothing of their own.
+    fn add_face(&mut self, t: u32, k: u8) {
+        let ends = [
+            3 * t as usize + k as usize,
+            3 * t as usize + (k as usize + 1) % 3,
+        ];
+        for node in ends {
+            for f in self.bonds.fan(node) {
+                if !self.is_candidate[f as usize] {
+                    self.is_candidate[f as usize] = true;
+                    self.candidates.push(f);
+                }
+            }
         }
     }
 
-    /// Joint `cohesive` has broken: both its faces become candidates (triangles and edges) and
-    /// the pair across it may now interact. Forces a new search at the next `compute`.
+    /// Joint `cohesive` has broken: both its faces become candidates (triangles, with their end
+    /// vertices' fans, and edges) and the pair across it may now interact. Forces a new search at the next `compute`.
     /// Calling it again for the same joint does nothing.
     pub fn activate_broken(&mut self, mesh: &FdemMesh, cohesive: usize) {
         if !self.bonds.break_joint(cohesive) {
@@ -142,16 +203,27 @@ impl ContactSystem {
         let [ap, _, _, bq] = mesh.coh_nodes[cohesive];
         let [ta, tb] = mesh.coh_tris[cohesive];
         for (t, k) in [(ta, (ap % 3) as u8), (tb, (bq % 3) as u8)] {
-            if !self.is_candidate[t as usize] {
-                self.is_candidate[t as usize] = true;
-                self.candidates.push(t);
-            }
+            self.add_face(t, k);
             self.edges.push((t, k));
             for _ in 0..self.n_platens {
                 self.platen_slip.push(0.0);
             }
         }
         self.needs_search = true;
+    }
+
+    /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of
+    /// [`narrow::node_stiffness_bound`] over all triangles (any may become a candidate) and the
+    /// platen's p_n/2. Use it with the nodal mass in the stable time step (PHYSICS.md §6).
+    pub fn max_node_stiffness(mesh: &FdemMesh, params: &ContactParams) -> f64 {
+        (0..mesh.n_triangles())
+            .map(|t| {
+                narrow::node_stiffness_bound(
+                    &Self::corners(&mesh.node_x, &mesh.node_y, t),
+                    params.penalty_pa,
+                )
+            })
+            .fold(0.5 * params.penalty_pa, f64::max)
     }
 
     /// The parameters.
@@ -172,6 +244,22 @@ impl ContactSystem {
     /// How many broad-phase searches have run.
     pub fn searches(&self) -> usize {
         self.searches
+    }
+
+    /// Total capacity (elements) of the buffers `compute` reuses: unchanged between warm steps
+    /// means `compute` did not allocate (tested).
+    pub fn buffer_capacity(&self) -> usize {
+        self.circles.cx.capacity()
+            + self.circles.cy.capacity()
+            + self.circles.r.capacity()
+            + self.grid.capacity()
+            + self.scratch_pairs.capacity()
+            + self.pairs.capacity()
+            + self.pair_slip.capacity()
+            + self.old_pairs.capacity()
+            + self.old_slip.capacity()
+            + self.platen_slip.capacity()
+            + self.results.capacity()
     }
 
     /// Whether triangles `a`, `b` may interact (not held by intact joints).
@@ -255,6 +343,12 @@ impl ContactSystem {
             self.pairs.push(p);
             self.pair_slip.push(slip);
         }
+        // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
+        let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
+        if spare < live {
+            self.old_pairs.reserve_exact(live - self.old_pairs.len());
+            self.old_slip.reserve_exact(live - self.old_slip.len());
+        }
         for &t in &self.candidates {
             for n in FdemMesh::tri_nodes(t as usize) {
                 self.x_search[n] = x[n];
@@ -297,60 +391,51 @@ impl ContactSystem {
         }
         let p = self.params;
         step.pairs = self.pairs.len();
-        for (k, &(a, b)) in self.pairs.iter().enumerate() {
-            let (a, b) = (a as usize, b as usize);
-            let ta = Self::corners(x, y, a);
-            let tb = Self::corners(x, y, b);
-            if !boxes_overlap(&ta, &tb) {
-                self.pair_slip[k] = 0.0;
-                continue;
-            }
-            let mut c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
-            if !c.touching {
-                self.pair_slip[k] = 0.0;
-                continue;
-            }
-            step.touching += 1;
-            step.contact_energy_j += c.energy_j;
-            // Friction: normal = direction of the push on B; slip of B relative to A at the
-            // centre of pressure, by area-coordinate interpolation of the velocities.
-            let mut fnb = [0.0; 2];
-            for f in &c.fb {
-                fnb[0] += f[0];
-                fnb[1] += f[1];
-            }
-            let f_n = fnb[0].hypot(fnb[1]);
-            if f_n > 0.0 && c.weight > 0.0 {
-                let n = [fnb[0] / f_n, fnb[1] / f_n];
-                let t = [-n[1], n[0]];
-                let xc = c.centre();
-                let la = narrow::area_coordinates(&ta, narrow::twice_area(&ta), xc);
-                let lb = narrow::area_coordinates(&tb, narrow::twice_area(&tb), xc);
-                let mut dv = 0.0;
-                for i in 0..3 {
-                    let (na, nb) = (3 * a + i, 3 * b + i);
-                    dv += lb[i] * (vx[nb] * t[0] + vy[nb] * t[1])
-                        - la[i] * (vx[na] * t[0] + vy[na] * t[1]);
-                }
-                let k_t = p.tangential_ratio * c.stiffness;
-                let r = friction::return_map(&mut self.pair_slip[k], dv * dt, k_t, p.friction, f_n);
-                step.friction_dissipated_j += r.dissipated_j;
-                step.contact_energy_j += r.stored_j;
-                for i in 0..3 {
-                    for d in 0..2 {
-                        c.fb[i][d] += r.force * t[d] * lb[i];
-                        c.fa[i][d] -= r.force * t[d] * la[i];
-                    }
-                }
+        // Pairs are evaluated in parallel chunks into a reused buffer, then scattered serially
+        // in pair order: the result does not depend on the thread count.
+        if self.results.len() < CHUNK {
+            self.results.resize(CHUNK, PairResult::default());
+        }
+        let mut start = 0;
+        while start < self.pairs.len() {
+            let end = (start + CHUNK).min(self.pairs.len());
+            let results = &mut self.results[..end - start];
+            let pairs = &self.pairs[start..end];
+            let slips = &mut self.pair_slip[start..end];
+            let work = |((r, &(a, b)), slip): ((&mut PairResult, &(u32, u32)), &mut f64)| {
+                *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
+            };
+            if pairs.len() < PARALLEL_MIN {
+                // Too little work to be worth waking the pool (same function, same bits).
+                results
+                    .iter_mut()
+                    .zip(pairs)
+                    .zip(slips.iter_mut())
+                    .for_each(work);
             } else {
-                self.pair_slip[k] = 0.0;
+                results
+                    .par_iter_mut()
+                    .zip(pairs.par_iter())
+                    .zip(slips.par_iter_mut())
+                    .with_min_len(128)
+                    .for_each(work);
             }
-            for i in 0..3 {
-                fx[3 * a + i] += c.fa[i][0];
-                fy[3 * a + i] += c.fa[i][1];
-                fx[3 * b + i] += c.fb[i][0];
-                fy[3 * b + i] += c.fb[i][1];
+            for (r, &(a, b)) in results.iter().zip(pairs) {
+                if !r.touching {
+                    continue;
+                }
+                step.touching += 1;
+                step.contact_energy_j += r.energy_j;
+                step.friction_dissipated_j += r.dissipated_j;
+                let (a, b) = (a as usize, b as usize);
+                for i in 0..3 {
+                    fx[3 * a + i] += r.fa[i][0];
+                    fy[3 * a + i] += r.fa[i][1];
+                    fx[3 * b + i] += r.fb[i][0];
+                    fy[3 * b + i] += r.fb[i][1];
+                }
             }
+            start = end;
         }
         self.platens(x, y, vx, vy, dt, fx, fy, platens, &mut step);
         step
@@ -414,6 +499,86 @@ impl ContactSystem {
             }
         }
     }
+}
+
+/// Pairs evaluated per parallel chunk.
+const CHUNK: usize = 4096;
+
+/// Below this many pairs in a chunk, evaluate serially.
+const PARALLEL_MIN: usize = 512;
+
+/// One pair's contribution in a step.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairResult {
+    fa: [[f64; 2]; 3],
+    fb: [[f64; 2]; 3],
+    energy_j: f64,
+    dissipated_j: f64,
+    touching: bool,
+}
+
+/// Normal potential contact plus Coulomb friction of triangles `a` < `b`, updating the pair's
+/// stored elastic slip `slip` (m).
+fn pair_step(
+    p: &ContactParams,
+    x: &[f64],
+    y: &[f64],
+    vx: &[f64],
+    vy: &[f64],
+    a: usize,
+    b: usize,
+    dt: f64,
+    slip: &mut f64,
+) -> PairResult {
+    let mut out = PairResult::default();
+    let ta = ContactSystem::corners(x, y, a);
+    let tb = ContactSystem::corners(x, y, b);
+    if !boxes_overlap(&ta, &tb) {
+        *slip = 0.0;
+        return out;
+    }
+    let c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
+    if !c.touching {
+        *slip = 0.0;
+        return out;
+    }
+    out.touching = true;
+    out.energy_j = c.energy_j;
+    out.fa = c.fa;
+    out.fb = c.fb;
+    // Friction: normal = direction of the push on B; slip of B relative to A at the centre of
+    // pressure, by area-coordinate interpolation of the velocities.
+    let mut fnb = [0.0; 2];
+    for f in &c.fb {
+        fnb[0] += f[0];
+        fnb[1] += f[1];
+    }
+    let f_n = (fnb[0] * fnb[0] + fnb[1] * fnb[1]).sqrt();
+    if !(f_n > 0.0 && c.weight > 0.0) {
+        *slip = 0.0;
+        return out;
+    }
+    let n = [fnb[0] / f_n, fnb[1] / f_n];
+    let t = [-n[1], n[0]];
+    let xc = c.centre();
+    let la = narrow::area_coordinates(&ta, narrow::twice_area(&ta), xc);
+    let lb = narrow::area_coordinates(&tb, narrow::twice_area(&tb), xc);
+    let mut dv = 0.0;
+    for i in 0..3 {
+        let (na, nb) = (3 * a + i, 3 * b + i);
+        dv += lb[i] * (vx[nb] * t[0] + vy[nb] * t[1]) - la[i] * (vx[na] * t[0] + vy[na] * t[1]);
+    }
+    let k_t = p.tangential_ratio * c.stiffness;
+    let r = friction::return_map(slip, dv * dt, k_t, p.friction, f_n);
+    out.dissipated_j = r.dissipated_j;
+    out.energy_j += r.stored_j;
+    for i in 0..3 {
+        for d in 0..2 {
+            out.fb[i][d] += r.force * t[d] * lb[i];
+            out.fa[i][d] -= r.force * t[d] * la[i];
+        }
+    }
+    out
 }
 
 /// Whether the axis-aligned bounding boxes of two triangles overlap.

@@ -9,8 +9,8 @@
 //!
 //! The force is the exact gradient of that energy, written as Munjiza's boundary form:
 //! * on each contactor edge, f = −p_n ∫ φ_T n ds (n the edge's outward normal), integrated
-//!   exactly over the part of the edge inside T (φ_T is piecewise linear there, so Simpson's
-//!   rule on each linear piece is exact) and shared by the edge's two nodes with their linear
+//!   exactly over the part of the edge inside T (φ_T is piecewise linear there: closed-form
+//!   integrals on each linear piece) and shared by the edge's two nodes with their linear
 //!   shape functions;
 //! * the equal and opposite reaction goes to the target's nodes by their area coordinates at
 //!   every point of the segment, so action and reaction act at the same points: zero net force
@@ -60,6 +60,20 @@ pub fn area_coordinate_gradients(t: &Tri, a2: f64) -> [[f64; 2]; 3] {
     g
 }
 
+/// Upper estimate of the nodal contact stiffness triangle `t` can present, N/m per m: a node of
+/// an edge of length ℓ pressed flat onto a triangle of altitude H feels 1.5 p_n ℓ/H from each
+/// side of the symmetric treatment, so k ≤ 3 p_n ℓ_max/H_min = 3 p_n ℓ_max²/(2A). For the
+/// solver's stable time step (PHYSICS.md §6); ≈ 3.5 p_n for an equilateral triangle.
+pub fn node_stiffness_bound(t: &Tri, p_n: f64) -> f64 {
+    let l2 = (0..3)
+        .map(|k| {
+            let (p, q) = (t[k], t[(k + 1) % 3]);
+            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
+        })
+        .fold(0.0, f64::max);
+    3.0 * p_n * l2 / twice_area(t).abs()
+}
+
 /// Contact of one triangle pair (A, B): node forces, energy, and what friction needs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairContact {
@@ -99,12 +113,12 @@ struct Pass {
     hit: bool,
 }
 
-/// The three edges of contactor `c` against the potential of target `t` (twice-area `t_a2`,
-/// area-coordinate gradients `t_grad`). Adds forces into `fc` (contactor) and `ft` (target).
+/// The three edges of contactor `c` against the potential of target `t` (`lam`: area
+/// coordinates in t of c's corners; `t_grad`: gradients of t's area coordinates). Adds forces into `fc` (contactor) and `ft` (target).
 fn directed_edges(
     c: &Tri,
     t: &Tri,
-    t_a2: f64,
+    lam: &[[f64; 3]; 3],
     t_grad: &[[f64; 2]; 3],
     p_n: f64,
     fc: &mut [[f64; 2]; 3],
@@ -112,14 +126,10 @@ fn directed_edges(
     out: &mut PairContact,
 ) -> Pass {
     let mut pass = Pass::default();
+    let t_grad_norm = t_grad.map(|g| (g[0] * g[0] + g[1] * g[1]).sqrt());
     let g = [
         (t[0][0] + t[1][0] + t[2][0]) / 3.0,
         (t[0][1] + t[1][1] + t[2][1]) / 3.0,
-    ];
-    let lam = [
-        area_coordinates(t, t_a2, c[0]),
-        area_coordinates(t, t_a2, c[1]),
-        area_coordinates(t, t_a2, c[2]),
     ];
     for k in 0..3 {
         let (ip, iq) = (k, (k + 1) % 3);
@@ -156,49 +166,57 @@ fn directed_edges(
             }
         }
         cuts[nc] = s1;
-        cuts[1..nc].sort_unstable_by(|a, b| a.total_cmp(b));
+        // Insertion sort of the (at most three) interior cuts.
+        for i in 2..nc {
+            let mut j = i;
+            while j > 1 && cuts[j - 1] > cuts[j] {
+                cuts.swap(j - 1, j);
+                j -= 1;
+            }
+        }
         let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
-        let len = ex.hypot(ey);
+        let len = (ex * ex + ey * ey).sqrt();
         // Unnormalised outward normal m = ℓ·n (counter-clockwise triangle: n = (e_y, −e_x)/ℓ).
         let m = [ey, -ex];
         let (mut ip_w, mut iq_w) = (0.0, 0.0);
         let mut it = [0.0; 3];
         let mut stiff = 0.0;
+        // φ is linear on each piece and continuous at the cuts, so each integral of φ times a
+        // linear function g over [sa, sb] is exact as h/6·(φa(2ga + gb) + φb(ga + 2gb)).
+        let at = |s: f64| {
+            let l = [
+                lp[0] + s * (lq[0] - lp[0]),
+                lp[1] + s * (lq[1] - lp[1]),
+                lp[2] + s * (lq[2] - lp[2]),
+            ];
+            (l, 3.0 * l[0].min(l[1]).min(l[2]).max(0.0))
+        };
+        let (mut la, mut phia) = at(cuts[0]);
         for piece in 0..nc {
             let (sa, sb) = (cuts[piece], cuts[piece + 1]);
+            let (lb, phib) = at(sb);
             let h = sb - sa;
-            if h <= 0.0 {
-                continue;
-            }
-            let mut min_mid = 0;
-            for (s, w) in [
-                (sa, h / 6.0),
-                (0.5 * (sa + sb), 4.0 * h / 6.0),
-                (sb, h / 6.0),
-            ] {
-                let l = [
-                    lp[0] + s * (lq[0] - lp[0]),
-                    lp[1] + s * (lq[1] - lp[1]),
-                    lp[2] + s * (lq[2] - lp[2]),
-                ];
-                let mut j = 0;
-                for i in 1..3 {
-                    if l[i] < l[j] {
-                        j = i;
-                    }
-                }
-                if w > h / 5.0 {
-                    min_mid = j;
-                }
-                let phi = 3.0 * l[j].max(0.0);
-                ip_w += w * phi * (1.0 - s);
-                iq_w += w * phi * s;
+            if h > 0.0 {
+                let w = h / 6.0;
+                ip_w += w
+                    * (phia * (2.0 * (1.0 - sa) + (1.0 - sb))
+                        + phib * ((1.0 - sa) + 2.0 * (1.0 - sb)));
+                iq_w += w * (phia * (2.0 * sa + sb) + phib * (sa + 2.0 * sb));
                 for i in 0..3 {
-                    it[i] += w * phi * l[i];
+                    it[i] += w * (phia * (2.0 * la[i] + lb[i]) + phib * (la[i] + 2.0 * lb[i]));
                 }
+                // The piece's minimum coordinate, read at its midpoint.
+                let mid = [la[0] + lb[0], la[1] + lb[1], la[2] + lb[2]];
+                let j = if mid[0] <= mid[1] && mid[0] <= mid[2] {
+                    0
+                } else if mid[1] <= mid[2] {
+                    1
+                } else {
+                    2
+                };
+                stiff += h * len * 3.0 * t_grad_norm[j];
             }
-            let g = t_grad[min_mid];
-            stiff += h * len * 3.0 * g[0].hypot(g[1]);
+            (la, phia) = (lb, phib);
         }
         // Force on contactor nodes −p_n ∫ φ N n ds = −p_n (∫ φ N ds_param) m; reaction on the
         // target by area coordinates at the same points.
@@ -233,9 +251,17 @@ pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
     }
     let ga = area_coordinate_gradients(a, a2a);
     let gb = area_coordinate_gradients(b, a2b);
+    let a_in_b = a.map(|p| area_coordinates(b, a2b, p));
+    let b_in_a = b.map(|p| area_coordinates(a, a2a, p));
+    // Separating axis: all corners of one triangle outside the same edge of the other.
+    for i in 0..3 {
+        if a_in_b.iter().all(|l| l[i] < 0.0) || b_in_a.iter().all(|l| l[i] < 0.0) {
+            return out;
+        }
+    }
     let (mut fa, mut fb) = ([[0.0; 2]; 3], [[0.0; 2]; 3]);
-    let ab = directed_edges(a, b, a2b, &gb, p_n, &mut fa, &mut fb, &mut out);
-    let ba = directed_edges(b, a, a2a, &ga, p_n, &mut fb, &mut fa, &mut out);
+    let ab = directed_edges(a, b, &a_in_b, &gb, p_n, &mut fa, &mut fb, &mut out);
+    let ba = directed_edges(b, a, &b_in_a, &ga, p_n, &mut fb, &mut fa, &mut out);
     if !(ab.hit || ba.hit) {
         return out;
     }

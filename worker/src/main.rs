@@ -1,6 +1,9 @@
 //! `grainfrac-worker`: local runs and the pull loop (see the README).
 
-fn main() {
-    eprintln!("grainfrac-worker: not built yet");
-    std::process::exit(1);
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    grainfrac_worker::run_cli(grainfrac_worker::Cli::parse())
 }

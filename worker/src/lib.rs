@@ -1,0 +1,66 @@
+//! grainfrac-worker: the command line (`mesh`, later `run` and the `--server` pull loop).
+//!
+//! `main.rs` only parses arguments and exits with [`run_cli`]'s code; every command lives in
+//! its own module with a `run(args) -> Result<(), CliError>` entry, so a new subcommand is one
+//! enum variant and one module.
+
+pub mod cli;
+pub mod mesh_cmd;
+
+use std::process::ExitCode;
+
+pub use cli::{Cli, Command};
+
+/// A failed command: what to print (one line) and which exit code to use.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CliError {
+    /// The input is wrong (unknown field, impossible geometry, …): exit code 2, nothing written.
+    #[error("{0}")]
+    BadInput(String),
+    /// Something else failed (an output directory that cannot be written, …): exit code 1.
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl CliError {
+    /// The process exit code of this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::BadInput(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+impl From<grainfrac_core::SceneError> for CliError {
+    fn from(e: grainfrac_core::SceneError) -> Self {
+        if e.field.is_empty() {
+            CliError::BadInput(e.message)
+        } else {
+            CliError::BadInput(format!("{}: {}", e.field, e.message))
+        }
+    }
+}
+
+/// Run a parsed command line; print a failure as one `error: …` line on stderr.
+pub fn run_cli(cli: Cli) -> ExitCode {
+    let result = match cli.command {
+        Some(Command::Mesh(args)) => mesh_cmd::run(&args),
+        None => match cli.pull.server {
+            Some(_) => Err(CliError::Failed(
+                "the --server pull loop is not part of this build yet".into(),
+            )),
+            None => Err(CliError::BadInput(
+                "nothing to do: give a subcommand (see --help) or --server URL".into(),
+            )),
+        },
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line, whatever the message holds.
+            eprintln!("error: {}", e.to_string().replace('\n', " "));
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -18,6 +18,8 @@ use crate::grains::{Domain, GrainStructure, dist};
 
 /// Grain edges are pre-split into pieces of about this many element sizes.
 const SPLIT_FACTOR: f64 = 1.0;
+/// Calls of spade's refinement (see `mesh_grains`).
+const REFINE_PASSES: usize = 2;
 /// Passes of quality-guarded Laplacian smoothing after refinement.
 const SMOOTHING_PASSES: usize = 3;
 
@@ -93,7 +95,16 @@ pub fn mesh_grains(
         // Below this, a triangle squeezed into a sharp grain corner is left alone (grading stops).
         .with_min_required_area(max_area * 1e-4)
         .with_max_additional_vertices(20 * expected + 10 * gs.vertices.len() + 1000);
-    let result = cdt.refine(params);
+    let mut result = cdt.refine(params.clone());
+    // spade protects steiner points it put on two segments of one input vertex from further
+    // splitting, whatever the angle there; a second pass sees them as input vertices and
+    // refines the skinny triangles the first pass left next to blunt corners.
+    for _ in 1..REFINE_PASSES {
+        // Leave the tiny triangles inside sharp corners alone this time: they only shrink the
+        // stable time step.
+        let again = cdt.refine(params.clone().with_min_required_area(0.1 * max_area));
+        result.refinement_complete &= again.refinement_complete;
+    }
     let excluded: HashSet<FixedFaceHandle<InnerTag>> = result.excluded_faces.into_iter().collect();
 
     let mut points: Vec<[f64; 2]> = cdt

@@ -295,14 +295,16 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
         }
     }
 
-    // Angles: the scene's minimum everywhere except next to (within h of) a sharper grain
-    // corner.
+    // Angles: the scene's minimum everywhere except next to (within h of) a grain corner that
+    // is sharper or not much blunter (5°): spade does not split the segments of an input angle
+    // near its apex, so a corner close to the limit leaves triangles a little under it.
     let target = scene.mesh.min_angle_deg;
     let sharp: Vec<[f64; 2]> = gs
         .corner_angles_deg()
         .into_iter()
-        .filter(|c| c.2 < target)
+        .filter(|c| c.2 < target + 5.0)
         .map(|c| gs.vertices[c.1 as usize])
+        .chain(short_edge_midpoints(scene, m))
         .collect();
     let mut mins = Vec::with_capacity(tri.triangles.len());
     for tr in &tri.triangles {
@@ -315,7 +317,7 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             let cen = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0];
             assert!(
                 sharp.iter().any(|&s| dist(s, cen) <= h),
-                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner"
+                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner or short edge"
             );
         }
     }
@@ -329,4 +331,22 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
     assert_eq!(m.report.triangles, tri.triangles.len());
     assert_eq!(m.report.cohesive_elements, mesh.n_cohesive());
     mins
+}
+
+/// Midpoints of grain edges shorter than Neper's sel (those regularization kept, or all of them
+/// when it is off): tiny features that no mesher can surround with good triangles.
+fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
+    let gs = &m.grains.structure;
+    if gs.n_grains() <= 1 {
+        return Vec::new();
+    }
+    let sel = 0.125
+        * scene.grains.regularization.rsel
+        * (scene.specimen.area_mm2() / gs.n_grains() as f64).sqrt();
+    gs.edges()
+        .into_iter()
+        .map(|(a, b)| (gs.vertices[a as usize], gs.vertices[b as usize]))
+        .filter(|&(p, q)| dist(p, q) < sel)
+        .map(|(p, q)| [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])])
+        .collect()
 }

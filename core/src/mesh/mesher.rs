@@ -301,6 +301,7 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
         }
         [sx / n, sy / n]
     };
+    // Quality of a star: the smallest sin² of a minimum angle (−∞ if a triangle inverts).
     let star_quality = |points: &[[f64; 2]], v: usize, at: [f64; 2]| -> f64 {
         let mut worst = f64::INFINITY;
         for &t in &incident[start[v] as usize..start[v + 1] as usize] {
@@ -317,8 +318,7 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
             if area2 <= 0.0 {
                 return f64::NEG_INFINITY;
             }
-            let [a, b, c] = super::quality::triangle_angles_deg(p[0], p[1], p[2]);
-            worst = worst.min(a.min(b).min(c));
+            worst = worst.min(super::quality::sin2_min_angle(p[0], p[1], p[2]));
         }
         worst
     };

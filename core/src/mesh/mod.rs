@@ -7,7 +7,7 @@
 pub mod mesher;
 pub mod quality;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -48,6 +48,25 @@ pub struct MeshedSpecimen {
     pub grains: GrainSet,
     /// Statistics (`mesh.json`).
     pub report: MeshReport,
+    /// Wall time of each pipeline stage (kept out of the report, which is deterministic).
+    pub timings: StageTimings,
+}
+
+/// Wall time of each stage of [`mesh_scene`], seconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageTimings {
+    /// Poisson seeds and clipped Voronoi cells.
+    pub voronoi_s: f64,
+    /// Neper regularization.
+    pub regularization_s: f64,
+    /// Phase assignment (per grain, or per triangle in the conventional model).
+    pub phases_s: f64,
+    /// Constrained Delaunay triangulation, refinement, smoothing and grain flood fill.
+    pub mesh_s: f64,
+    /// Statistics of the report.
+    pub report_s: f64,
+    /// FDEM topology (duplicated nodes, cohesive elements).
+    pub topology_s: f64,
 }
 
 /// Mesh statistics of one realization, serialised as `mesh.json` (SPEC.md). Lengths in mm.
@@ -121,12 +140,20 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
     let domain = Domain::of_specimen(&scene.specimen, h);
     let mut rng = realization_rng(scene.seed, scene.realization);
     let targets: Vec<f64> = scene.phases.iter().map(|p| p.area_fraction).collect();
+    let mut timings = StageTimings::default();
+    let mut lap = Instant::now();
+    let mut stage = |slot: &mut f64| {
+        let now = Instant::now();
+        *slot += (now - lap).as_secs_f64();
+        lap = now;
+    };
 
-    let (mut structure, reg) = match scene.grains.model {
+    let (structure, reg) = match scene.grains.model {
         GrainModel::Voronoi => {
             let n = grain_count(domain.area_mm2(), scene.grains.mean_size_mm);
             let seeds = poisson_seeds(&domain, n, &mut rng);
             let mut gs = clipped_voronoi(&domain, &seeds);
+            stage(&mut timings.voronoi_s);
             let r = &scene.grains.regularization;
             let rep = if r.enabled {
                 let sel = regularization::small_edge_length(domain.area_mm2(), n, r.rsel);
@@ -141,6 +168,7 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
                     ..Default::default()
                 }
             };
+            stage(&mut timings.regularization_s);
             (gs, rep)
         }
         GrainModel::None => {
@@ -151,10 +179,9 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
                 } => [0.5 * width_mm, 0.5 * height_mm],
                 Domain::Disc { .. } => [0.0, 0.0],
             };
-            (
-                clipped_voronoi(&domain, &[centre]),
-                RegularizationReport::default(),
-            )
+            let gs = clipped_voronoi(&domain, &[centre]);
+            stage(&mut timings.voronoi_s);
+            (gs, RegularizationReport::default())
         }
     };
     let grain_phase = match scene.grains.model {
@@ -167,8 +194,10 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
         GrainModel::None => Vec::new(),
     };
 
+    stage(&mut timings.phases_s);
     let cm = mesh_grains(&structure, h, scene.mesh.min_angle_deg)
         .map_err(|e| SceneError::new("mesh", e.to_string()))?;
+    stage(&mut timings.mesh_s);
     let triangle_phase: Vec<u16> = match scene.grains.model {
         GrainModel::Voronoi => cm
             .triangle_grain
@@ -189,22 +218,22 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
         GrainModel::None => vec![0; cm.triangles.len()],
     };
 
-    let mut report = build_report(scene, &structure, &cm, &triangle_phase);
+    stage(&mut timings.phases_s);
+    let triangulation = Triangulation {
+        points: cm.points.iter().map(|p| [p[0] * MM, p[1] * MM]).collect(),
+        triangles: cm.triangles.clone(),
+        triangle_grain,
+        triangle_phase,
+    };
+    let mesh = FdemMesh::from_triangulation(&triangulation);
+    stage(&mut timings.topology_s);
+    let mut report = build_report(scene, &structure, &cm, &triangulation.triangle_phase, &mesh);
+    stage(&mut timings.report_s);
     report.regularization = reg;
     if scene.grains.model == GrainModel::None {
         report.grains = 0;
         report.min_corner_deg = 90.0_f64.min(report.min_corner_deg);
     }
-    let triangulation = Triangulation {
-        points: cm.points.iter().map(|p| [p[0] * MM, p[1] * MM]).collect(),
-        triangles: cm.triangles,
-        triangle_grain,
-        triangle_phase,
-    };
-    let mesh = FdemMesh::from_triangulation(&triangulation);
-    report.cohesive_elements = mesh.n_cohesive();
-    report.nodes = mesh.n_nodes();
-    structure.seeds.shrink_to_fit();
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(MeshedSpecimen {
         mesh,
@@ -215,6 +244,7 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
             phase: grain_phase,
         },
         report,
+        timings,
     })
 }
 
@@ -259,6 +289,7 @@ fn build_report(
     gs: &GrainStructure,
     cm: &ConformingMesh,
     triangle_phase: &[u16],
+    mesh: &FdemMesh,
 ) -> MeshReport {
     let min_angles = min_angles_deg(&cm.points, &cm.triangles);
     let stats = angle_stats(&min_angles);
@@ -277,20 +308,29 @@ fn build_report(
     }
     // "Next to a sharp corner": the triangle's centroid lies within one element size h of it.
     let h = scene.mesh.element_size_mm;
-    let sharp_points: Vec<[f64; 2]> = (0..gs.vertices.len())
-        .filter(|&v| sharp_vertex[v])
-        .map(|v| gs.vertices[v])
-        .collect();
-    let min_away = cm
-        .triangles
-        .iter()
-        .zip(&min_angles)
-        .filter(|(t, _)| {
-            let c = centroid(t.map(|v| cm.points[v as usize]));
-            !sharp_points.iter().any(|&p| grains::dist(p, c) <= h)
+    // Sharp corners bucketed on a grid of cell h: a centroid checks its 3 × 3 cells.
+    let cell = |p: [f64; 2]| ((p[0] / h).floor() as i64, (p[1] / h).floor() as i64);
+    let mut grid: HashMap<(i64, i64), Vec<[f64; 2]>> = HashMap::new();
+    for v in (0..gs.vertices.len()).filter(|&v| sharp_vertex[v]) {
+        grid.entry(cell(gs.vertices[v]))
+            .or_default()
+            .push(gs.vertices[v]);
+    }
+    let near_sharp = |c: [f64; 2]| {
+        let (i, j) = cell(c);
+        (-1..=1).any(|di| {
+            (-1..=1).any(|dj| {
+                grid.get(&(i + di, j + dj))
+                    .is_some_and(|ps| ps.iter().any(|&p| grains::dist(p, c) <= h))
+            })
         })
-        .map(|(_, &a)| a)
-        .fold(f64::INFINITY, f64::min);
+    };
+    let mut min_away = f64::INFINITY;
+    for (t, &a) in cm.triangles.iter().zip(&min_angles) {
+        if a < min_away && !near_sharp(centroid(t.map(|v| cm.points[v as usize]))) {
+            min_away = a;
+        }
+    }
 
     let grain_total = gs.total_area_mm2();
     let outline = outline_area(gs.cells.iter().map(|c| c.as_slice()), &gs.vertices);
@@ -300,7 +340,20 @@ fn build_report(
         .map(|t| tri_area(t.map(|v| cm.points[v as usize])))
         .collect();
     let mesh_total: f64 = tri_areas.iter().sum();
-    let mesh_outline = outline_area(cm.triangles.iter().map(|t| t.as_slice()), &cm.points);
+    // The mesh outline from its free-surface edges (counter-clockwise in their triangles).
+    let mesh_outline = 0.5
+        * mesh
+            .boundary_edges
+            .iter()
+            .map(|&(t, k)| {
+                let tr = cm.triangles[t as usize];
+                let (p, q) = (
+                    cm.points[tr[k as usize] as usize],
+                    cm.points[tr[(k as usize + 1) % 3] as usize],
+                );
+                p[0] * q[1] - q[0] * p[1]
+            })
+            .sum::<f64>();
 
     let mut phase_area = vec![0.0; scene.phases.len()];
     for (t, &p) in triangle_phase.iter().enumerate() {
@@ -321,8 +374,8 @@ fn build_report(
     MeshReport {
         grains: gs.n_grains(),
         triangles: cm.triangles.len(),
-        cohesive_elements: 0,
-        nodes: 0,
+        cohesive_elements: mesh.n_cohesive(),
+        nodes: mesh.n_nodes(),
         vertices: cm.points.len(),
         min_angle_deg: stats.min_deg,
         p05_angle_deg: stats.p05_deg,

@@ -15,14 +15,43 @@ pub fn triangle_angles_deg(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> [f64; 3] {
     [ang(a, b, c), ang(b, c, a), ang(c, a, b)]
 }
 
+/// sin² of the smallest angle of triangle `a b c`, without trigonometry: the smallest angle
+/// lies between the two longer edges, so sin θ_min = 2·area / (l_mid · l_max). Monotone in
+/// θ_min (which is at most 60°), so it ranks triangles like the angle does.
+#[inline]
+pub fn sin2_min_angle(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let bc = [c[0] - b[0], c[1] - b[1]];
+    let ca = [a[0] - c[0], a[1] - c[1]];
+    let cross = ab[0] * (c[1] - a[1]) - ab[1] * (c[0] - a[0]);
+    let (l0, l1, l2) = (
+        ab[0] * ab[0] + ab[1] * ab[1],
+        bc[0] * bc[0] + bc[1] * bc[1],
+        ca[0] * ca[0] + ca[1] * ca[1],
+    );
+    // Product of the two largest squared lengths = (product of all) / smallest.
+    let min = l0.min(l1).min(l2);
+    let prod = if min == l0 {
+        l1 * l2
+    } else if min == l1 {
+        l0 * l2
+    } else {
+        l0 * l1
+    };
+    if prod == 0.0 {
+        0.0
+    } else {
+        cross * cross / prod
+    }
+}
+
 /// The smallest angle of each triangle, degrees.
 pub fn min_angles_deg(points: &[[f64; 2]], triangles: &[[u32; 3]]) -> Vec<f64> {
     triangles
         .iter()
         .map(|t| {
             let [a, b, c] = t.map(|v| points[v as usize]);
-            let [x, y, z] = triangle_angles_deg(a, b, c);
-            x.min(y).min(z)
+            sin2_min_angle(a, b, c).min(1.0).sqrt().asin().to_degrees()
         })
         .collect()
 }
@@ -48,17 +77,22 @@ pub fn angle_stats(min_angles: &[f64]) -> AngleStats {
         return AngleStats::default();
     }
     let mut s = min_angles.to_vec();
-    s.sort_by(f64::total_cmp);
-    let q = |f: f64| s[((f * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)];
+    let n = s.len();
+    let mut q = |f: f64| {
+        let k = ((f * (n - 1) as f64).round() as usize).min(n - 1);
+        *s.select_nth_unstable_by(k, f64::total_cmp).1
+    };
+    let (p05, median) = (q(0.05), q(0.5));
     let mut hist = vec![0u64; 12];
-    for &a in &s {
+    for &a in min_angles {
         hist[((a / 5.0) as usize).min(11)] += 1;
     }
     AngleStats {
-        min_deg: s[0],
-        p05_deg: q(0.05),
-        median_deg: q(0.5),
-        under_20_percent: 100.0 * s.iter().filter(|&&a| a < 20.0).count() as f64 / s.len() as f64,
+        min_deg: min_angles.iter().copied().fold(f64::INFINITY, f64::min),
+        p05_deg: p05,
+        median_deg: median,
+        under_20_percent: 100.0 * min_angles.iter().filter(|&&a| a < 20.0).count() as f64
+            / n as f64,
         histogram_5deg: hist,
     }
 }
@@ -71,7 +105,7 @@ pub fn min_edge_and_altitude(points: &[[f64; 2]], triangles: &[[u32; 3]]) -> (f6
         let [a, b, c] = t.map(|v| points[v as usize]);
         let area2 = ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])).abs();
         for (p, q) in [(a, b), (b, c), (c, a)] {
-            let l = (q[0] - p[0]).hypot(q[1] - p[1]);
+            let l = ((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1])).sqrt();
             min_edge = min_edge.min(l);
             min_alt = min_alt.min(area2 / l);
         }

@@ -74,21 +74,37 @@ fn run_child(spec: &str) {
     println!("{}", vm_hwm_kb());
 }
 
+/// CPU time of this thread so far, s (`/proc/thread-self/schedstat`, ns on the CPU): on a
+/// shared machine this excludes the time other processes held the core.
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|n| n.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
-fn timed(s: &Scene, runs: usize) -> (f64, MeshedSpecimen) {
-    let mut times = Vec::with_capacity(runs);
+/// Median wall and CPU time of `runs` runs, and the last result.
+fn timed(s: &Scene, runs: usize) -> (f64, f64, MeshedSpecimen) {
+    let mut wall = Vec::with_capacity(runs);
+    let mut cpu = Vec::with_capacity(runs);
     let mut last = None;
     for _ in 0..runs {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), thread_cpu_s());
         let m = mesh_scene(s).unwrap();
-        times.push(t.elapsed().as_secs_f64());
+        wall.push(t.elapsed().as_secs_f64());
+        cpu.push(thread_cpu_s() - c);
         last = Some(m);
     }
-    (median(times), last.unwrap())
+    (median(wall), median(cpu), last.unwrap())
 }
 
 fn main() {
@@ -97,6 +113,11 @@ fn main() {
         return;
     }
     println!("grainfrac mesh benchmark: full pipeline, one core, median of several runs");
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "load average {} (cpu ms = this thread's time on a core, robust to a shared machine)",
+        load.split_whitespace().next().unwrap_or("?")
+    );
     println!(
         "{:>7} {:>6} {:>9} {:>7} {:>10} {:>10} {:>9} {:>7} {:>7} {:>7} {:>7}  stages % (voronoi/reg/phases/mesh/report/topo)",
         "grains",
@@ -121,7 +142,7 @@ fn main() {
             } else {
                 11
             };
-            let (wall, m) = timed(&s, runs);
+            let (wall, cpu, m) = timed(&s, runs);
             let r = &m.report;
             let t = &m.timings;
             let total = t.voronoi_s
@@ -132,13 +153,15 @@ fn main() {
                 + t.topology_s;
             let pct = |x: f64| 100.0 * x / total;
             println!(
-                "{:>7} {:>6.1} {:>9} {:>7} {:>10.1} {:>10.3e} {:>9.1} {:>7.1} {:>7.1} {:>7.1} {:>7.3}  {:.0}/{:.0}/{:.0}/{:.0}/{:.0}/{:.0}",
+                "{:>7} {:>6.1} {:>9} {:>5} {:>9.1} {:>9.1} {:>10.3e} {:>10.3e} {:>9.1} {:>6.1} {:>6.1} {:>6.1} {:>7.3}  {:.0}/{:.0}/{:.0}/{:.0}/{:.0}/{:.0}",
                 r.grains,
                 r.triangles as f64 / r.grains as f64,
                 r.triangles,
                 runs,
                 wall * 1e3,
+                cpu * 1e3,
                 r.triangles as f64 / wall,
+                r.triangles as f64 / cpu,
                 peak_mib(grains, d_over_h),
                 r.min_angle_deg,
                 r.p05_angle_deg,

@@ -7,8 +7,6 @@
 //! found by a flood fill that starts on the left of one of the grain's own (counter-clockwise)
 //! edges and never crosses a constraint.
 
-use std::collections::HashSet;
-
 use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
@@ -96,6 +94,7 @@ pub fn mesh_grains(
         .with_min_required_area(max_area * 1e-4)
         .with_max_additional_vertices(20 * expected + 10 * gs.vertices.len() + 1000);
     let mut result = cdt.refine(params.clone());
+    debug_assert!(result.excluded_faces.is_empty());
     // spade protects steiner points it put on two segments of one input vertex from further
     // splitting, whatever the angle there; a second pass sees them as input vertices and
     // refines the skinny triangles the first pass left next to blunt corners.
@@ -105,8 +104,6 @@ pub fn mesh_grains(
         let again = cdt.refine(params.clone().with_min_required_area(0.1 * max_area));
         result.refinement_complete &= again.refinement_complete;
     }
-    let excluded: HashSet<FixedFaceHandle<InnerTag>> = result.excluded_faces.into_iter().collect();
-
     let mut points: Vec<[f64; 2]> = cdt
         .vertices()
         .map(|v| [v.position().x, v.position().y])
@@ -123,84 +120,91 @@ pub fn mesh_grains(
         }
     }
 
-    // Flood fill each grain from the face left of its first edge's first sub-segment.
-    let nf = cdt.num_all_faces();
-    let mut face_grain = vec![u32::MAX; nf];
-    let mut stack: Vec<FixedFaceHandle<InnerTag>> = Vec::new();
+    // One sequential pass over spade's faces: triangles (inner face i is triangle i − 1) and
+    // their neighbours across non-constraint edges, so the flood fill runs on compact arrays.
+    let nt = cdt.num_inner_faces();
+    let mut triangles = Vec::with_capacity(nt);
+    let mut across = Vec::with_capacity(nt);
+    for f in cdt.inner_faces() {
+        debug_assert_eq!(f.fix().index(), triangles.len() + 1);
+        triangles.push(f.vertices().map(|v| v.fix().index() as u32));
+        across.push(f.adjacent_edges().map(|e| {
+            match (e.is_constraint_edge(), e.rev().face().as_inner()) {
+                (false, Some(nb)) => nb.fix().index() as u32 - 1,
+                _ => u32::MAX,
+            }
+        }));
+    }
+    // Flood fill each grain from the triangle left of its first edge's first sub-segment.
+    let mut triangle_grain = vec![u32::MAX; nt];
+    let mut stack: Vec<u32> = Vec::new();
     for (g, cell) in gs.cells.iter().enumerate() {
         let start = (0..cell.len())
             .find_map(|k| left_face(&cdt, gs, cell[k], cell[(k + 1) % cell.len()]))
             .ok_or_else(|| MeshError(format!("grain {g} has no face inside it")))?;
-        if face_grain[start.index()] != u32::MAX {
+        let start = start.index() - 1;
+        if triangle_grain[start] != u32::MAX {
             return Err(MeshError(format!(
                 "grain {g} overlaps grain {}",
-                face_grain[start.index()]
+                triangle_grain[start]
             )));
         }
-        face_grain[start.index()] = g as u32;
-        stack.push(start);
-        while let Some(f) = stack.pop() {
-            for e in cdt.face(f).adjacent_edges() {
-                if e.is_constraint_edge() {
-                    continue;
-                }
-                if let Some(nb) = e.rev().face().as_inner() {
-                    let slot = &mut face_grain[nb.fix().index()];
-                    if *slot == u32::MAX && !excluded.contains(&nb.fix()) {
-                        *slot = g as u32;
-                        stack.push(nb.fix());
-                    }
+        triangle_grain[start] = g as u32;
+        stack.push(start as u32);
+        while let Some(t) = stack.pop() {
+            for nb in across[t as usize] {
+                if nb != u32::MAX && triangle_grain[nb as usize] == u32::MAX {
+                    triangle_grain[nb as usize] = g as u32;
+                    stack.push(nb);
                 }
             }
         }
     }
-
-    let mut triangles = Vec::with_capacity(cdt.num_inner_faces());
-    let mut triangle_grain = Vec::with_capacity(cdt.num_inner_faces());
-    for f in cdt.inner_faces() {
-        if excluded.contains(&f.fix()) {
-            continue;
-        }
-        let g = face_grain[f.fix().index()];
-        if g == u32::MAX {
-            return Err(MeshError(format!(
-                "triangle at {:?} belongs to no grain",
-                f.center()
-            )));
-        }
-        let v = f.vertices().map(|v| v.fix().index() as u32);
-        triangles.push(v);
-        triangle_grain.push(g);
+    if let Some(t) = triangle_grain.iter().position(|&g| g == u32::MAX) {
+        return Err(MeshError(format!(
+            "triangle {t} at {:?} belongs to no grain",
+            points[triangles[t][0] as usize]
+        )));
     }
+
     // How each vertex may move while smoothing: grain corners never; a vertex inside a straight
     // grain edge (two collinear constraints) slides along it; one on the disc rim slides on the
-    // circle; all others move freely.
+    // circle; all others move freely. Constraint neighbours from one pass over the edges.
+    let nv = points.len();
+    let mut rails = vec![[u32::MAX; 2]; nv];
+    let mut degree = vec![0u8; nv];
+    for e in cdt.undirected_edges() {
+        if !e.is_constraint_edge() {
+            continue;
+        }
+        let [a, b] = e.vertices().map(|v| v.fix().index());
+        for (v, other) in [(a, b), (b, a)] {
+            if (degree[v] as usize) < 2 {
+                rails[v][degree[v] as usize] = other as u32;
+            }
+            degree[v] = degree[v].saturating_add(1);
+        }
+    }
     let rim = match gs.domain {
         Domain::Disc { radius_mm, .. } => Some(radius_mm),
         Domain::Rectangle { .. } => None,
     };
-    let mobility: Vec<Mobility> = cdt
-        .vertices()
-        .map(|v| {
-            let i = v.fix().index();
+    let mobility: Vec<Mobility> = (0..nv)
+        .map(|i| {
             if i < gs.vertices.len() {
                 return Mobility::Fixed;
             }
-            let rails: Vec<usize> = v
-                .out_edges()
-                .filter(|e| e.is_constraint_edge())
-                .map(|e| e.to().fix().index())
-                .collect();
-            match rails.as_slice() {
-                [] => Mobility::Free,
-                &[a, b] => {
-                    let (p, q, o) = (points[a], points[b], points[i]);
+            match degree[i] {
+                0 => Mobility::Free,
+                2 => {
+                    let [a, b] = rails[i];
+                    let (p, q, o) = (points[a as usize], points[b as usize], points[i]);
                     let cross = (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
                     let scale = dist(p, o) * dist(q, o);
                     if let Some(r) = rim.filter(|r| (o[0].hypot(o[1]) - r).abs() < 1e-9 * r) {
-                        Mobility::Rim(a as u32, b as u32, r)
+                        Mobility::Rim(a, b, r)
                     } else if cross.abs() <= 1e-12 * scale {
-                        Mobility::Line(a as u32, b as u32)
+                        Mobility::Line(a, b)
                     } else {
                         Mobility::Fixed
                     }
@@ -248,6 +252,9 @@ fn left_face(
     }
     best.map(|(_, f)| f)
 }
+
+/// sin² 40°: a star whose triangles all have angles of 40° or more is left as it is.
+const GOOD_STAR: f64 = 0.413_175_911_166_535;
 
 /// How a vertex may move during smoothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -302,7 +309,8 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
         [sx / n, sy / n]
     };
     // Quality of a star: the smallest sin² of a minimum angle (−∞ if a triangle inverts).
-    let star_quality = |points: &[[f64; 2]], v: usize, at: [f64; 2]| -> f64 {
+    // `floor`: stop as soon as the star is no better than that (the caller only needs to know).
+    let star_quality = |points: &[[f64; 2]], v: usize, at: [f64; 2], floor: f64| -> f64 {
         let mut worst = f64::INFINITY;
         for &t in &incident[start[v] as usize..start[v + 1] as usize] {
             let tri = triangles[t as usize];
@@ -319,6 +327,9 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
                 return f64::NEG_INFINITY;
             }
             worst = worst.min(super::quality::sin2_min_angle(p[0], p[1], p[2]));
+            if worst <= floor {
+                return worst;
+            }
         }
         worst
     };
@@ -337,8 +348,11 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
                     [r * m[0] / l, r * m[1] / l]
                 }
             };
-            let before = star_quality(points, v, points[v]);
-            let after = star_quality(points, v, target);
+            let before = star_quality(points, v, points[v], f64::NEG_INFINITY);
+            if before >= GOOD_STAR {
+                continue;
+            }
+            let after = star_quality(points, v, target, before);
             if after > before {
                 points[v] = target;
             }

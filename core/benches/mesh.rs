@@ -119,13 +119,15 @@ fn main() {
         load.split_whitespace().next().unwrap_or("?")
     );
     println!(
-        "{:>7} {:>6} {:>9} {:>7} {:>10} {:>10} {:>9} {:>7} {:>7} {:>7} {:>7}  stages % (voronoi/reg/phases/mesh/report/topo)",
+        "{:>7} {:>6} {:>9} {:>5} {:>9} {:>9} {:>10} {:>10} {:>9} {:>6} {:>6} {:>6} {:>7}  stages % (voronoi/reg/phases/mesh/report/topo)",
         "grains",
         "tri/g",
         "triangles",
         "runs",
         "wall ms",
-        "tri/s",
+        "cpu ms",
+        "tri/s wall",
+        "tri/s cpu",
         "peak MiB",
         "min°",
         "p05°",

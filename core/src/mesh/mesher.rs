@@ -7,6 +7,8 @@
 //! found by a flood fill that starts on the left of one of the grain's own (counter-clockwise)
 //! edges and never crosses a constraint.
 
+use std::collections::HashMap;
+
 use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
@@ -15,7 +17,7 @@ use spade::{
 use crate::grains::{Domain, GrainStructure, dist};
 
 /// Grain edges are pre-split into pieces of about this many element sizes.
-const SPLIT_FACTOR: f64 = 1.0;
+const SPLIT_FACTOR: f64 = 0.7;
 /// Calls of spade's refinement (see `mesh_grains`).
 const REFINE_PASSES: usize = 2;
 /// Passes of quality-guarded Laplacian smoothing after refinement.
@@ -54,16 +56,33 @@ pub fn mesh_grains(
         .map(|p| Point2::new(p[0], p[1]))
         .collect();
     let mut edges: Vec<[usize; 2]> = Vec::with_capacity(2 * gs.vertices.len());
+    // Rim facets (edges of one cell only, both ends on the rim) split along the arc, so every
+    // rim vertex stays on the circle and the outline stays convex.
+    let mut uses: HashMap<(u32, u32), u8> = HashMap::new();
+    if let Domain::Disc { .. } = gs.domain {
+        for c in &gs.cells {
+            for k in 0..c.len() {
+                let (a, b) = (c[k], c[(k + 1) % c.len()]);
+                *uses.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+    }
     for (a, b) in gs.edges() {
         let (pa, pb) = (gs.vertices[a as usize], gs.vertices[b as usize]);
         let n = ((dist(pa, pb) / (SPLIT_FACTOR * h_mm)).round() as usize).max(1);
+        let rim = match gs.domain {
+            Domain::Disc { radius_mm, .. } if uses.get(&(a, b)) == Some(&1) => Some(radius_mm),
+            _ => None,
+        };
         let mut prev = a as usize;
         for k in 1..n {
             let t = k as f64 / n as f64;
-            verts.push(Point2::new(
-                pa[0] + t * (pb[0] - pa[0]),
-                pa[1] + t * (pb[1] - pa[1]),
-            ));
+            let mut p = [pa[0] + t * (pb[0] - pa[0]), pa[1] + t * (pb[1] - pa[1])];
+            if let Some(r) = rim {
+                let l = p[0].hypot(p[1]);
+                p = [r * p[0] / l, r * p[1] / l];
+            }
+            verts.push(Point2::new(p[0], p[1]));
             let id = verts.len() - 1;
             edges.push([prev, id]);
             prev = id;

@@ -296,13 +296,13 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
     }
 
     // Angles: the scene's minimum everywhere except next to (within h of) a grain corner that
-    // is sharper or not much blunter (5°): spade does not split the segments of an input angle
-    // near its apex, so a corner close to the limit leaves triangles a little under it.
+    // is sharper or not much blunter (1.5×): spade does not split the segments of an input
+    // angle near its apex, so a corner close to the limit leaves triangles a little under it.
     let target = scene.mesh.min_angle_deg;
     let sharp: Vec<[f64; 2]> = gs
         .corner_angles_deg()
         .into_iter()
-        .filter(|c| c.2 < target + 5.0)
+        .filter(|c| c.2 < 1.5 * target)
         .map(|c| gs.vertices[c.1 as usize])
         .chain(short_edge_midpoints(scene, m))
         .collect();

@@ -40,6 +40,8 @@ pub struct RegularizationReport {
     pub refused_boundary: u32,
     /// Deletions refused because a cell would fold over itself.
     pub refused_fold: u32,
+    /// Sharp-corner removal that followed (when it ran).
+    pub corners: Option<CornerReport>,
 }
 
 /// sel = 0.125 · rsel · √(A/N) (Neper's default small-edge length), mm.
@@ -109,12 +111,16 @@ pub fn regularize(gs: &mut GrainStructure, sel_mm: f64, max_loops: u32) -> Regul
     let min_after = gs.min_edge_mm();
     rep.min_edge_after_mm = min_after;
     rep.min_edge_ratio_after = min_after / gs.mean_edge_mm();
-    rep.short_edges_kept = gs
-        .edges()
+    rep.short_edges_kept = count_short_edges(gs, sel_mm);
+    rep
+}
+
+/// Number of grain edges shorter than `sel_mm`.
+pub fn count_short_edges(gs: &GrainStructure, sel_mm: f64) -> u32 {
+    gs.edges()
         .iter()
         .filter(|&&(a, b)| dist(gs.vertices[a as usize], gs.vertices[b as usize]) < sel_mm)
-        .count() as u32;
-    rep
+        .count() as u32
 }
 
 enum Refusal {
@@ -275,4 +281,150 @@ fn compact(gs: &mut GrainStructure, alive: &[bool]) {
     }
     gs.vertices = vertices;
     gs.vertex_boundary = flags;
+}
+
+/// What sharp-corner removal did (angles in degrees).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct CornerReport {
+    /// The corner angle aimed for (the scene's mesh minimum angle), degrees.
+    pub target_deg: f64,
+    /// Sharpest grain corner before, degrees.
+    pub min_corner_before_deg: f64,
+    /// Sharpest grain corner after, degrees.
+    pub min_corner_after_deg: f64,
+    /// Corners under the target before.
+    pub sharp_before: u32,
+    /// Corners under the target after.
+    pub sharp_after: u32,
+    /// Vertex moves accepted.
+    pub moves: u32,
+}
+
+/// Blunt grain corners sharper than `target_deg` by moving their vertex (PHYSICS.md §2: no mesh
+/// beats the sharpest grain corner). A vertex with a sharp corner moves by a small pattern
+/// search (steps of a quarter of its shortest edge, halved when nothing helps; sliding along
+/// the side or rim when it lies on the boundary; domain corners stay put) that raises the
+/// smallest corner angle around it (at it and its neighbours) without folding a cell.
+/// No move makes an edge shorter than `sel_mm`, nor shortens one that already is. `sweeps` passes over all vertices.
+pub fn remove_sharp_corners(
+    gs: &mut GrainStructure,
+    target_deg: f64,
+    sel_mm: f64,
+    sweeps: u32,
+) -> CornerReport {
+    let corners = gs.corner_angles_deg();
+    let mut rep = CornerReport {
+        target_deg,
+        min_corner_before_deg: corners.iter().map(|c| c.2).fold(f64::INFINITY, f64::min),
+        sharp_before: corners.iter().filter(|c| c.2 < target_deg).count() as u32,
+        ..Default::default()
+    };
+    let nv = gs.vertices.len();
+    let mut vcells: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    for (g, c) in gs.cells.iter().enumerate() {
+        for &v in c {
+            vcells[v as usize].push(g as u32);
+        }
+    }
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); nv];
+    for (a, b) in gs.edges() {
+        neighbours[a as usize].push(b);
+        neighbours[b as usize].push(a);
+    }
+    for _ in 0..sweeps {
+        let mut moved = 0;
+        for v in 0..nv {
+            let flags = gs.vertex_boundary[v];
+            if boundary::is_corner(flags) {
+                continue;
+            }
+            let before = local_min_corner(gs, &vcells[v], v as u32, gs.vertices[v]);
+            if before >= target_deg {
+                continue;
+            }
+            // Pattern search: try steps in 8 directions (2 along the side or rim), keep the
+            // best that raises the local minimum without folding, halve the step otherwise.
+            let mut step = 0.25
+                * neighbours[v]
+                    .iter()
+                    .map(|&u| dist(gs.vertices[u as usize], gs.vertices[v]))
+                    .fold(f64::INFINITY, f64::min);
+            let mut best = before;
+            for _ in 0..12 {
+                let p = gs.vertices[v];
+                let dirs: Vec<[f64; 2]> = if flags == 0 {
+                    (0..8)
+                        .map(|k| {
+                            let a = std::f64::consts::FRAC_PI_4 * k as f64;
+                            [a.cos(), a.sin()]
+                        })
+                        .collect()
+                } else if flags & (boundary::LEFT | boundary::RIGHT) != 0 {
+                    vec![[0.0, 1.0], [0.0, -1.0]]
+                } else if flags & (boundary::BOTTOM | boundary::TOP) != 0 {
+                    vec![[1.0, 0.0], [-1.0, 0.0]]
+                } else {
+                    let r = p[0].hypot(p[1]);
+                    vec![[-p[1] / r, p[0] / r], [p[1] / r, -p[0] / r]]
+                };
+                let mut pick: Option<([f64; 2], f64)> = None;
+                for d in dirs {
+                    let cand = gs
+                        .domain
+                        .project([p[0] + step * d[0], p[1] + step * d[1]], flags);
+                    let q = local_min_corner(gs, &vcells[v], v as u32, cand);
+                    if q > pick.map_or(best, |x| x.1)
+                        && neighbours[v].iter().all(|&u| {
+                            // Never create an edge under sel, nor shorten one already under it.
+                            let q = gs.vertices[u as usize];
+                            let new = dist(q, cand);
+                            new >= sel_mm || new >= dist(q, p)
+                        })
+                        && vcells[v]
+                            .iter()
+                            .all(|&g| valid_after_move(gs, &gs.cells[g as usize], v as u32, cand))
+                    {
+                        pick = Some((cand, q));
+                    }
+                }
+                match pick {
+                    Some((cand, q)) => {
+                        gs.vertices[v] = cand;
+                        best = q;
+                        moved += 1;
+                        if best >= target_deg + 2.0 {
+                            break;
+                        }
+                    }
+                    None => step *= 0.5,
+                }
+            }
+        }
+        rep.moves += moved;
+        if moved == 0 {
+            break;
+        }
+    }
+    let corners = gs.corner_angles_deg();
+    rep.min_corner_after_deg = corners.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+    rep.sharp_after = corners.iter().filter(|c| c.2 < target_deg).count() as u32;
+    rep
+}
+
+/// Smallest corner angle at `v` (placed at `at`) and at its two neighbours, over `cells`.
+fn local_min_corner(gs: &GrainStructure, cells: &[u32], v: u32, at: [f64; 2]) -> f64 {
+    let pos = |u: u32| if u == v { at } else { gs.vertices[u as usize] };
+    let mut worst = f64::INFINITY;
+    for &g in cells {
+        let c = &gs.cells[g as usize];
+        let n = c.len();
+        let Some(k) = c.iter().position(|&u| u == v) else {
+            continue;
+        };
+        for j in [k + n - 1, k, k + 1] {
+            let (a, b, d) = (c[(j + n - 1) % n], c[j % n], c[(j + 1) % n]);
+            worst = worst.min(super::interior_angle_deg(pos(a), pos(b), pos(d)));
+        }
+    }
+    worst
 }

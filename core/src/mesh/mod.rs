@@ -24,6 +24,8 @@ pub use quality::{AngleStats, angle_stats, min_angles_deg, triangle_angles_deg};
 
 /// Millimetres to metres.
 const MM: f64 = 1e-3;
+/// Sweeps of sharp-corner removal after Neper's edge deletion.
+const CORNER_SWEEPS: u32 = 4;
 
 /// The grains of a realization and their minerals.
 #[derive(Debug, Clone, PartialEq)]
@@ -157,7 +159,18 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
             let r = &scene.grains.regularization;
             let rep = if r.enabled {
                 let sel = regularization::small_edge_length(domain.area_mm2(), n, r.rsel);
-                grains::regularize(&mut gs, sel, r.max_loops)
+                let mut rep = grains::regularize(&mut gs, sel, r.max_loops);
+                rep.corners = Some(regularization::remove_sharp_corners(
+                    &mut gs,
+                    scene.mesh.min_angle_deg,
+                    sel,
+                    CORNER_SWEEPS,
+                ));
+                // Corner moves may lengthen a kept short edge: count again, after them.
+                rep.short_edges_kept = regularization::count_short_edges(&gs, sel);
+                rep.min_edge_after_mm = gs.min_edge_mm();
+                rep.min_edge_ratio_after = rep.min_edge_after_mm / gs.mean_edge_mm();
+                rep
             } else {
                 let (min, mean) = (gs.min_edge_mm(), gs.mean_edge_mm());
                 RegularizationReport {

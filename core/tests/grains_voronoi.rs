@@ -4,7 +4,9 @@ use std::collections::HashMap;
 
 use grainfrac_core::grains::{
     Domain, GrainStructure, assign_phases, boundary, clipped_voronoi, grain_count, poisson_seeds,
-    regularization::small_edge_length, regularize, seeds::realization_rng,
+    regularization::{count_short_edges, remove_sharp_corners, small_edge_length},
+    regularize,
+    seeds::realization_rng,
 };
 
 const RECT: Domain = Domain::Rectangle {
@@ -205,5 +207,45 @@ fn phases_match_targets_within_one_grain() {
     // Every phase gets grains, and not just the biggest ones.
     for k in 0..4u16 {
         assert!(a.phase.contains(&k));
+    }
+}
+
+#[test]
+fn sharp_corner_removal_blunts_corners_without_new_short_edges() {
+    for domain in [RECT, DISC] {
+        let n = 1000;
+        let mut gs = structure(&domain, n, 21, 0);
+        let sel = small_edge_length(domain.area_mm2(), n, 1.0);
+        regularize(&mut gs, sel, 2);
+        let short_before = count_short_edges(&gs, sel);
+        let area = gs.total_area_mm2();
+        let rep = remove_sharp_corners(&mut gs, 25.0, sel, 4);
+        assert_planar_graph(&gs);
+        assert!(
+            rep.sharp_before > 0,
+            "1000 Poisson–Voronoi grains have corners under 25°"
+        );
+        assert!(
+            rep.sharp_after * 4 <= rep.sharp_before,
+            "{} → {}",
+            rep.sharp_before,
+            rep.sharp_after
+        );
+        assert!(rep.min_corner_after_deg > rep.min_corner_before_deg);
+        let corners = gs.corner_angles_deg();
+        assert_eq!(
+            corners.iter().filter(|c| c.2 < 25.0).count() as u32,
+            rep.sharp_after
+        );
+        assert!(
+            count_short_edges(&gs, sel) <= short_before,
+            "no new edge under sel"
+        );
+        // Vertices slide along the boundary: the tiling of the rectangle stays exact.
+        if let Domain::Rectangle { .. } = domain {
+            assert!((gs.total_area_mm2() - 1250.0).abs() <= 1e-9 * 1250.0);
+        } else {
+            assert!((gs.total_area_mm2() - area).abs() < 1e-3 * area);
+        }
     }
 }

@@ -97,6 +97,7 @@ pub struct SvgScene<'a> {
     cracks: Vec<SvgCrack>,
     width_px: f64,
     title: Option<String>,
+    element_edges: bool,
 }
 
 impl<'a> SvgScene<'a> {
@@ -109,6 +110,7 @@ impl<'a> SvgScene<'a> {
             cracks: Vec::new(),
             width_px: 480.0,
             title: None,
+            element_edges: false,
         }
     }
 
@@ -138,6 +140,12 @@ impl<'a> SvgScene<'a> {
     /// Width of the specimen drawing in pixels (default 480; the legend is added to the right).
     pub fn with_width_px(mut self, width_px: f64) -> Self {
         self.width_px = width_px;
+        self
+    }
+
+    /// Also draw every element edge (a hairline), to inspect the mesh.
+    pub fn with_element_edges(mut self, on: bool) -> Self {
+        self.element_edges = on;
         self
     }
 
@@ -243,6 +251,18 @@ impl<'a> SvgScene<'a> {
             }
         }
 
+        if self.element_edges {
+            let mut d = String::new();
+            for c in 0..mesh.n_cohesive() {
+                let [p, q, _, _] = mesh.coh_nodes[c].map(|i| i as usize);
+                let (a, b) = (node(p), node(q));
+                let _ = write!(d, "M{:.2} {:.2}L{:.2} {:.2}", a.0, a.1, b.0, b.1);
+            }
+            let _ = writeln!(
+                out,
+                "<path fill=\"none\" stroke=\"#8a8580\" stroke-width=\"0.25\" d=\"{d}\"/>"
+            );
+        }
         // Grain boundaries: every cohesive element between two grains.
         let mut d = String::new();
         for c in 0..mesh.n_cohesive() {

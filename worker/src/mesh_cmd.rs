@@ -25,8 +25,14 @@ pub fn run(args: &MeshArgs) -> Result<(), CliError> {
     let names: Vec<String> = scene.phases.iter().map(|p| p.name.clone()).collect();
     let svg = SvgScene::new(&meshed, &names)
         .with_title(format!(
-            "{} grains, {} triangles (seed {}, realization {})",
-            meshed.report.grains, meshed.report.triangles, scene.seed, scene.realization
+            "{}, {} triangles (seed {}, realization {})",
+            match meshed.report.grains {
+                0 => "conventional FDEM (no grains)".to_string(),
+                n => format!("{n} grains"),
+            },
+            meshed.report.triangles,
+            scene.seed,
+            scene.realization
         ))
         .render();
     let failed = |what: &str, e: std::io::Error| CliError::Failed(format!("{what}: {e}"));

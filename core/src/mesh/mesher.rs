@@ -352,9 +352,28 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
         }
         worst
     };
+    // Quality of every triangle, kept up to date as vertices move, so that a star's current
+    // quality is a few lookups; a pass only visits vertices whose star changed in the last one.
+    let tri_quality = |points: &[[f64; 2]], t: u32| {
+        let [a, b, c] = triangles[t as usize].map(|u| points[u as usize]);
+        super::quality::sin2_min_angle(a, b, c)
+    };
+    let mut tq: Vec<f64> = (0..triangles.len() as u32)
+        .map(|t| tri_quality(points, t))
+        .collect();
+    let mut active = vec![true; nv];
     for _ in 0..passes {
+        let mut next = vec![false; nv];
         for v in 0..nv {
-            if start[v] == start[v + 1] {
+            if !active[v] || start[v] == start[v + 1] {
+                continue;
+            }
+            let star = &incident[start[v] as usize..start[v + 1] as usize];
+            let before = star
+                .iter()
+                .map(|&t| tq[t as usize])
+                .fold(f64::INFINITY, f64::min);
+            if before >= GOOD_STAR {
                 continue;
             }
             let target = match mobility[v] {
@@ -367,15 +386,18 @@ fn smooth(points: &mut [[f64; 2]], triangles: &[[u32; 3]], mobility: &[Mobility]
                     [r * m[0] / l, r * m[1] / l]
                 }
             };
-            let before = star_quality(points, v, points[v], f64::NEG_INFINITY);
-            if before >= GOOD_STAR {
-                continue;
-            }
             let after = star_quality(points, v, target, before);
             if after > before {
                 points[v] = target;
+                for &t in star {
+                    tq[t as usize] = tri_quality(points, t);
+                    for &u in &triangles[t as usize] {
+                        next[u as usize] = true;
+                    }
+                }
             }
         }
+        active = next;
     }
 }
 

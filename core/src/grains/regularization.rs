@@ -333,7 +333,19 @@ pub fn remove_sharp_corners(
     }
     for _ in 0..sweeps {
         let mut moved = 0;
-        for v in 0..nv {
+        // Only vertices at, or next to, a sharp corner can gain (see `local_min_corner`).
+        let mut candidate = vec![false; nv];
+        for (g, v, angle) in gs.corner_angles_deg() {
+            if angle < target_deg {
+                let c = &gs.cells[g as usize];
+                let k = c.iter().position(|&u| u == v).expect("corner of its cell");
+                let n = c.len();
+                for u in [c[(k + n - 1) % n], v, c[(k + 1) % n]] {
+                    candidate[u as usize] = true;
+                }
+            }
+        }
+        for v in (0..nv).filter(|&v| candidate[v]) {
             let flags = gs.vertex_boundary[v];
             if boundary::is_corner(flags) {
                 continue;

@@ -6,6 +6,10 @@
 //! fewer than 3 vertices, join two domain corners, pinch the domain (both ends on the boundary
 //! but the edge through the interior), or fold a cell over itself. Up to `max_loops` loops, or
 //! until a loop deletes nothing.
+//!
+//! [`remove_sharp_corners`] follows (PHYSICS.md §2 suggests it): it blunts grain corners sharper
+//! than the mesh's target angle by moving their vertices, since no mesh beats the sharpest
+//! corner of its input.
 
 use serde::Serialize;
 

@@ -1,7 +1,8 @@
 //! Conforming constrained-Delaunay meshing of grain structures and mesh quality statistics (PHYSICS.md §2).
 //!
 //! [`mesh_scene`] runs the whole pipeline of one realization: Poisson seeds → clipped Voronoi →
-//! Neper regularization → phases → conforming mesh → FDEM topology, and reports what it made
+//! Neper regularization (edge deletion, then sharp-corner removal at the scene's
+//! `mesh.min_angle_deg`) → phases → conforming mesh → FDEM topology, and reports what it made
 //! ([`MeshReport`], written as `mesh.json`).
 
 pub mod mesher;
@@ -244,8 +245,8 @@ pub fn mesh_scene(scene: &Scene) -> Result<MeshedSpecimen, SceneError> {
     stage(&mut timings.report_s);
     report.regularization = reg;
     if scene.grains.model == GrainModel::None {
+        // No grains: the one "cell" is the specimen outline, whose corners are reported.
         report.grains = 0;
-        report.min_corner_deg = 90.0_f64.min(report.min_corner_deg);
     }
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(MeshedSpecimen {

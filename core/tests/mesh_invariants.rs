@@ -62,3 +62,30 @@ fn unregularized_and_coarse_meshes_keep_every_invariant() {
     let m = mesh_scene(&s).unwrap();
     check_invariants(&s, &m);
 }
+
+#[test]
+fn extreme_specimens_keep_every_invariant() {
+    // One grain filling a disc; three grains in a rectangle; a thin bar of many grains.
+    let cases = [
+        scene_with(BRAZILIAN, |v| {
+            v["grains"]["mean_size_mm"] = 40.0.into();
+            v["mesh"]["element_size_mm"] = 4.0.into();
+        }),
+        scene_with(UCS, |v| {
+            v["grains"]["mean_size_mm"] = 25.0.into();
+            v["mesh"]["element_size_mm"] = 3.0.into();
+        }),
+        scene_with(UCS, |v| {
+            v["specimen"]["width_mm"] = 100.0.into();
+            v["specimen"]["height_mm"] = 4.0.into();
+            v["grains"]["mean_size_mm"] = 1.0.into();
+            v["mesh"]["element_size_mm"] = 0.3.into();
+        }),
+    ];
+    let expected_grains = [1, 3, 509];
+    for (s, n) in cases.iter().zip(expected_grains) {
+        let m = mesh_scene(s).unwrap();
+        assert_eq!(m.report.grains, n);
+        check_invariants(s, &m);
+    }
+}

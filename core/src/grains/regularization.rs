@@ -83,7 +83,7 @@ pub fn regularize(gs: &mut GrainStructure, sel_mm: f64, max_loops: u32) -> Regul
             .edges()
             .into_iter()
             .map(|(a, b)| (dist(gs.vertices[a as usize], gs.vertices[b as usize]), a, b))
-            .filter(|e| e.0 < sel_mm)
+            .filter(|e| e.0 < edge_limit(gs, sel_mm, e.1, e.2))
             .collect();
         cand.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
         let mut deleted = 0;
@@ -91,7 +91,9 @@ pub fn regularize(gs: &mut GrainStructure, sel_mm: f64, max_loops: u32) -> Regul
             if !alive[a as usize] || !alive[b as usize] {
                 continue;
             }
-            if dist(gs.vertices[a as usize], gs.vertices[b as usize]) >= sel_mm {
+            if dist(gs.vertices[a as usize], gs.vertices[b as usize])
+                >= edge_limit(gs, sel_mm, a, b)
+            {
                 continue;
             }
             match try_merge(gs, &mut vcells, a, b) {
@@ -119,12 +121,31 @@ pub fn regularize(gs: &mut GrainStructure, sel_mm: f64, max_loops: u32) -> Regul
     rep
 }
 
-/// Number of grain edges shorter than `sel_mm`.
+/// Number of grain edges shorter than their deletion limit ([`edge_limit`]).
 pub fn count_short_edges(gs: &GrainStructure, sel_mm: f64) -> u32 {
     gs.edges()
         .iter()
-        .filter(|&&(a, b)| dist(gs.vertices[a as usize], gs.vertices[b as usize]) < sel_mm)
+        .filter(|&&(a, b)| {
+            dist(gs.vertices[a as usize], gs.vertices[b as usize]) < edge_limit(gs, sel_mm, a, b)
+        })
         .count() as u32
+}
+
+/// The length under which edge a–b is deleted: sel, except for a facet of the disc rim, which
+/// is our polygonisation of the circle rather than a tessellation edge and goes only when
+/// shorter than half the facet length too (else coarse grains would turn the rim into a
+/// coarse polygon). Both ends on the rim marks a facet: an interior chord between two rim
+/// vertices is never deleted anyway (see the boundary refusal).
+pub fn edge_limit(gs: &GrainStructure, sel_mm: f64, a: u32, b: u32) -> f64 {
+    match gs.domain {
+        super::Domain::Disc { facet_mm, .. }
+            if gs.vertex_boundary[a as usize] & gs.vertex_boundary[b as usize] & boundary::RIM
+                != 0 =>
+        {
+            sel_mm.min(0.5 * facet_mm)
+        }
+        _ => sel_mm,
+    }
 }
 
 enum Refusal {
@@ -309,7 +330,8 @@ pub struct CornerReport {
 /// search (steps of a quarter of its shortest edge, halved when nothing helps; sliding along
 /// the side or rim when it lies on the boundary; domain corners stay put) that raises the
 /// smallest corner angle around it (at it and its neighbours) without folding a cell.
-/// No move makes an edge shorter than `sel_mm`, nor shortens one that already is. `sweeps` passes over all vertices.
+/// No move makes an edge shorter than its deletion limit ([`edge_limit`]), nor shortens one
+/// that already is. `sweeps` passes over all vertices.
 pub fn remove_sharp_corners(
     gs: &mut GrainStructure,
     target_deg: f64,
@@ -394,7 +416,7 @@ pub fn remove_sharp_corners(
                             // Never create an edge under sel, nor shorten one already under it.
                             let q = gs.vertices[u as usize];
                             let new = dist(q, cand);
-                            new >= sel_mm || new >= dist(q, p)
+                            new >= edge_limit(gs, sel_mm, u, v as u32) || new >= dist(q, p)
                         })
                         && vcells[v]
                             .iter()

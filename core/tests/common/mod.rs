@@ -3,6 +3,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use grainfrac_core::grains::regularization::edge_limit;
 use grainfrac_core::mesh::{MeshedSpecimen, triangle_angles_deg};
 use grainfrac_core::scene::{GrainModel, Specimen};
 use grainfrac_core::{BoundaryKind, Scene};
@@ -254,10 +255,12 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             // Regularization: every edge under sel is one the refusal rules kept (and counted).
             let reg = &m.report.regularization;
             if reg.enabled {
+                // Under sel (rim facets: under min(sel, h/2), see `edge_limit`).
                 let short = cells_of
                     .keys()
                     .filter(|&&(a, b)| {
-                        dist(gs.vertices[a as usize], gs.vertices[b as usize]) < reg.sel_mm
+                        dist(gs.vertices[a as usize], gs.vertices[b as usize])
+                            < edge_limit(gs, reg.sel_mm, a, b)
                     })
                     .count();
                 assert_eq!(

@@ -328,8 +328,16 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
     sorted.sort_by(f64::total_cmp);
     let p05 = sorted[((0.05 * (sorted.len() - 1) as f64).round()) as usize];
     // At the default target (25°) and above the 5th percentile reaches 30°; a lower target
-    // refines less, and the percentile keeps 5° above it.
-    let p05_floor = if target >= 25.0 { 30.0 } else { target + 5.0 };
+    // refines less, and the percentile keeps 5° above it. Below d/h = 2 (under about 12
+    // triangles per grain) the grain shapes set the distribution: the target is the floor.
+    let coarse = m.grains.model == GrainModel::Voronoi && scene.grains.mean_size_mm < 2.0 * h;
+    let p05_floor = if coarse {
+        target
+    } else if target >= 25.0 {
+        30.0
+    } else {
+        target + 5.0
+    };
     assert!(p05 >= p05_floor, "5th-percentile angle {p05} < {p05_floor}");
     assert_eq!(m.report.triangles, tri.triangles.len());
     assert_eq!(m.report.cohesive_elements, mesh.n_cohesive());

@@ -42,7 +42,7 @@ pub struct PullArgs {
     /// Worker bearer token.
     #[arg(long, env = "GRAINFRAC_WORKER_TOKEN")]
     pub token: Option<String>,
-    /// Jobs run at once (default: 1).
+    /// Jobs run at once.
     #[arg(long, default_value_t = 1)]
     pub concurrency: usize,
     /// Exit when the queue is empty instead of waiting for more work.

@@ -1,1 +1,1011 @@
-//! The explicit FDEM solver: triangles, cohesive joints, time step, energy budget (PHYSICS.md §3, §4, §6).
+//! The explicit FDEM solver: triangles, cohesive joints, time step, energy budget (PHYSICS.md §3,
+//! §4, §6, §7).
+//!
+//! One [`Solver::step`] runs a fixed sequence of stages, each bracketed by a timer
+//! ([`StageTimers`]):
+//!
+//! 1. **cohesive**: joint tractions, damage and breakage ([`cohesive`]), into per-element buffers;
+//! 2. **triangles**: constant-strain triangle forces ([`triangle`]), written straight into the
+//!    nodes each triangle owns, plus a gather of the joint forces in a fixed order;
+//! 3. **contact**: the optional [`ContactModel`], off until the first joint breaks;
+//! 4. **hooks**: [`Hook::apply_loads`] (loads, prescribed velocities), then the solver applies
+//!    them and accounts their work;
+//! 5. **integrate**: central differences v += (f/m)Δt, x += vΔt, with the kinetic energy and
+//!    viscous dissipation of the step;
+//! 6. **monitors**: energy budget, instability detector, [`Hook::end_of_step`].
+//!
+//! Parallel loops run over fixed-size chunks and every float reduction adds the chunk partial
+//! sums in chunk order, so results are bit-identical for any rayon thread count.
+//!
+//! Building one from a scene:
+//! ```no_run
+//! # use grainfrac_core::{solver::*, topology::*};
+//! # fn demo(scene: &grainfrac_core::Scene, mesh: &FdemMesh) -> Result<(), SolverError> {
+//! let mut sim = Solver::from_scene(mesh, scene)?;
+//! let bottom: Vec<u32> = vec![/* nodes on y = 0 */];
+//! sim.add_velocity_bc(VelocityBc::new(bottom, Axis::Y, 0.0));
+//! sim.run(1000)?;
+//! println!("{:?} {:?}", sim.energy(), sim.broken_joints().len());
+//! # Ok(()) }
+//! ```
+
+pub mod analytical;
+pub mod cohesive;
+pub mod contact_stage;
+pub mod energy;
+pub mod hooks;
+pub mod params;
+pub mod time_step;
+pub mod triangle;
+
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::scene::Scene;
+use crate::summary::{CrackCounts, EnergyBudget, ModeCounts};
+use crate::topology::{BoundaryKind, FdemMesh};
+
+pub use cohesive::{BrokenJoint, FailureMode};
+pub use contact_stage::{ContactModel, ContactSums};
+pub use energy::EnergyAccumulator;
+pub use hooks::{
+    Axis, ConstantLoads, Control, FollowerPressure, Hook, Loads, NodalLoad, VelocityBc,
+    VelocityRamp,
+};
+pub use params::{CohesiveLaw, Materials, PhaseMaterial, SolverParams};
+pub use time_step::TimeStepInfo;
+pub use triangle::TriangleConst;
+
+use cohesive::{CohesiveConst, CohesiveSums, LawConst, SofteningState};
+
+/// Triangles per parallel chunk (fixed: chunking defines the order of float sums).
+const TRI_CHUNK: usize = 512;
+/// Cohesive elements per parallel chunk.
+const COH_CHUNK: usize = 1024;
+/// Nodes per parallel chunk of the integrator.
+const NODE_CHUNK: usize = 2048;
+/// Power iterations for ω_max.
+const POWER_ITERATIONS: usize = 200;
+
+/// Why the solver refused to go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    /// The mesh cannot be simulated.
+    #[error("invalid mesh: {0}")]
+    InvalidMesh(String),
+    /// A parameter is out of range.
+    #[error("invalid parameter: {0}")]
+    InvalidParameter(String),
+    /// A position, velocity or energy became NaN or infinite.
+    #[error(
+        "numerical instability: non-finite {quantity} at step {step} (t = {time_s:e} s, Δt = {dt_s:e} s, critical Δt = {critical_s:e} s)"
+    )]
+    NonFinite {
+        /// What went non-finite.
+        quantity: &'static str,
+        /// Step number.
+        step: u64,
+        /// Simulated time, s.
+        time_s: f64,
+        /// Step in use, s.
+        dt_s: f64,
+        /// Critical step of the mesh, s.
+        critical_s: f64,
+    },
+    /// Stored + dissipated energy exceeds the energy put in: the integration is unstable.
+    #[error(
+        "numerical instability: energy grew {excess_j:e} J beyond the {input_j:e} J put in at step {step} (t = {time_s:e} s, Δt = {dt_s:e} s, critical Δt = {critical_s:e} s)"
+    )]
+    EnergyGrowth {
+        /// Excess energy, J.
+        excess_j: f64,
+        /// Work done plus initial energy, J.
+        input_j: f64,
+        /// Step number.
+        step: u64,
+        /// Simulated time, s.
+        time_s: f64,
+        /// Step in use, s.
+        dt_s: f64,
+        /// Critical step of the mesh, s.
+        critical_s: f64,
+    },
+}
+
+/// Wall time spent in each stage since the solver was built.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimers {
+    /// Cohesive kernel.
+    pub cohesive: Duration,
+    /// Triangle kernel and force gather.
+    pub triangles: Duration,
+    /// Contact model.
+    pub contact: Duration,
+    /// Hooks, loads and boundary conditions.
+    pub hooks: Duration,
+    /// Time integration.
+    pub integrate: Duration,
+    /// Energy budget, instability check, end-of-step hooks, breakage records.
+    pub monitors: Duration,
+}
+
+impl StageTimers {
+    /// Sum of all stages.
+    pub fn total(&self) -> Duration {
+        self.cohesive + self.triangles + self.contact + self.hooks + self.integrate + self.monitors
+    }
+
+    /// `(name, time)` of every stage, in step order.
+    pub fn stages(&self) -> [(&'static str, Duration); 6] {
+        [
+            ("cohesive", self.cohesive),
+            ("triangles", self.triangles),
+            ("contact", self.contact),
+            ("hooks", self.hooks),
+            ("integrate", self.integrate),
+            ("monitors", self.monitors),
+        ]
+    }
+}
+
+/// How a [`Solver::run`] ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunEnd {
+    /// All requested steps were taken.
+    Completed,
+    /// A hook asked to stop, for this reason.
+    Stopped(String),
+}
+
+/// Per-chunk sums of the integrator.
+#[derive(Debug, Clone, Copy, Default)]
+struct IntegrateSums {
+    kinetic: f64,
+    damping_a: f64,
+    damping_b: f64,
+    gravity_a: f64,
+    gravity_b: f64,
+}
+
+/// An FDEM simulation: mesh constants, nodal state, joint state, hooks and the energy budget.
+pub struct Solver {
+    params: SolverParams,
+    mesh: FdemMesh,
+    penalty_pa: f64,
+    time_step: TimeStepInfo,
+
+    x: Vec<f64>,
+    y: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    fvx: Vec<f64>,
+    fvy: Vec<f64>,
+    mass: Vec<f64>,
+    inv_mass: Vec<f64>,
+
+    tri: Vec<TriangleConst>,
+
+    coh: Vec<CohesiveConst>,
+    laws: Vec<LawConst>,
+    coh_status: Vec<u8>,
+    coh_soft: Vec<SofteningState>,
+    coh_force: Vec<[f64; 8]>,
+    /// CSR: joint force slots (4·element + corner) acting on each node, in element order.
+    node_coh_start: Vec<u32>,
+    node_coh_slot: Vec<u32>,
+
+    step: u64,
+    time_s: f64,
+    loads: Loads,
+    hooks: Vec<Box<dyn Hook>>,
+    contact: Option<Box<dyn ContactModel>>,
+    contact_active: bool,
+    last_contact: ContactSums,
+
+    acc: EnergyAccumulator,
+    budget: EnergyBudget,
+    budget_step: u64,
+    broken: Vec<BrokenJoint>,
+    timers: StageTimers,
+    stop: Option<String>,
+
+    scratch_coh: Vec<CohesiveSums>,
+    scratch_tri: Vec<f64>,
+    scratch_int: Vec<IntegrateSums>,
+}
+
+impl std::fmt::Debug for Solver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Solver")
+            .field("triangles", &self.tri.len())
+            .field("cohesive", &self.coh.len())
+            .field("step", &self.step)
+            .field("dt_s", &self.time_step.dt_s)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Solver {
+    /// A solver for a scene's materials and numerics on its mesh.
+    pub fn from_scene(mesh: &FdemMesh, scene: &Scene) -> Result<Solver, SolverError> {
+        let params = SolverParams::from_scene(scene);
+        let materials = Materials::from_scene(scene, params.mass_scaling);
+        Solver::new(mesh, &materials, params)
+    }
+
+    /// A solver at rest in the mesh's initial configuration.
+    pub fn new(
+        mesh: &FdemMesh,
+        materials: &Materials,
+        params: SolverParams,
+    ) -> Result<Solver, SolverError> {
+        let bad = SolverError::InvalidParameter;
+        if !(params.penalty_factor > 0.0 && params.penalty_factor.is_finite()) {
+            return Err(bad("penalty_factor must be > 0".into()));
+        }
+        if !(params.time_step_safety > 0.0 && params.time_step_safety <= 1.0) {
+            return Err(bad("time_step_safety must lie in (0, 1]".into()));
+        }
+        if !(params.thickness_m > 0.0 && params.thickness_m.is_finite()) {
+            return Err(bad("thickness_m must be > 0".into()));
+        }
+        if params.damping_factor < 0.0 || params.energy_interval == 0 {
+            return Err(bad(
+                "damping_factor must be ≥ 0 and energy_interval ≥ 1".into()
+            ));
+        }
+        if mesh.n_triangles() == 0 {
+            return Err(SolverError::InvalidMesh("no triangles".into()));
+        }
+        let nph = materials.phases.len();
+        if materials.phase_joints.len() != nph {
+            return Err(bad("one intraphase joint law per phase is needed".into()));
+        }
+        let penalty_pa = params.penalty_factor * materials.max_youngs_modulus_pa();
+        let tri = triangle::precompute(
+            mesh,
+            &materials.phases,
+            params.damping_factor,
+            params.thickness_m,
+        )
+        .map_err(SolverError::InvalidMesh)?;
+
+        let n = mesh.n_nodes();
+        let mut mass = vec![0.0; n];
+        for (t, k) in tri.iter().enumerate() {
+            let rho = materials.phases[mesh.tri_phase[t] as usize].density_kg_m3;
+            for node in FdemMesh::tri_nodes(t) {
+                mass[node] = rho * k.volume / 3.0;
+            }
+        }
+        let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+
+        let mut laws: Vec<LawConst> = materials.phase_joints.iter().map(LawConst::from).collect();
+        laws.push(LawConst::from(&materials.homophase));
+        laws.push(LawConst::from(&materials.interphase));
+        let coh: Vec<CohesiveConst> = (0..mesh.n_cohesive())
+            .map(|c| {
+                let h = mesh.cohesive_length(c);
+                let law = match mesh.coh_kind[c] {
+                    BoundaryKind::Intraphase => mesh.tri_phase[mesh.coh_tris[c][0] as usize] as u32,
+                    BoundaryKind::Homophase => nph as u32,
+                    BoundaryKind::Interphase => nph as u32 + 1,
+                };
+                CohesiveConst {
+                    nodes: mesh.coh_nodes[c],
+                    k: penalty_pa / h,
+                    ht: h * params.thickness_m,
+                    law,
+                }
+            })
+            .collect();
+        if let Some(c) = coh.iter().position(|c| !(c.k.is_finite() && c.k > 0.0)) {
+            return Err(SolverError::InvalidMesh(format!(
+                "cohesive element {c} has zero length"
+            )));
+        }
+
+        // Node → joint force slots, in element order (the gather order is fixed).
+        let mut count = vec![0u32; n + 1];
+        for c in &coh {
+            for &node in &c.nodes {
+                count[node as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let mut slots = vec![0u32; count[n] as usize];
+        for (ci, c) in coh.iter().enumerate() {
+            for (j, &node) in c.nodes.iter().enumerate() {
+                slots[fill[node as usize] as usize] = 4 * ci as u32 + j as u32;
+                fill[node as usize] += 1;
+            }
+        }
+
+        let nc = coh.len();
+        let mut solver = Solver {
+            params,
+            mesh: mesh.clone(),
+            penalty_pa,
+            time_step: TimeStepInfo {
+                critical_s: 0.0,
+                undamped_critical_s: 0.0,
+                estimate_s: 0.0,
+                omega_max: 0.0,
+                dt_s: 0.0,
+            },
+            x: mesh.node_x.clone(),
+            y: mesh.node_y.clone(),
+            vx: vec![0.0; n],
+            vy: vec![0.0; n],
+            fx: vec![0.0; n],
+            fy: vec![0.0; n],
+            fvx: vec![0.0; n],
+            fvy: vec![0.0; n],
+            mass,
+            inv_mass,
+            tri,
+            coh,
+            laws,
+            coh_status: vec![cohesive::ELASTIC; nc],
+            coh_soft: vec![SofteningState::default(); nc],
+            coh_force: vec![[0.0; 8]; nc],
+            node_coh_start: count,
+            node_coh_slot: slots,
+            step: 0,
+            time_s: 0.0,
+            loads: Loads::default(),
+            hooks: Vec::new(),
+            contact: None,
+            contact_active: false,
+            last_contact: ContactSums::default(),
+            acc: EnergyAccumulator::default(),
+            budget: EnergyBudget::default(),
+            budget_step: 0,
+            broken: Vec::new(),
+            timers: StageTimers::default(),
+            stop: None,
+            scratch_coh: Vec::new(),
+            scratch_tri: Vec::new(),
+            scratch_int: Vec::new(),
+        };
+        solver.time_step = solver.compute_time_step(materials);
+        Ok(solver)
+    }
+
+    /// Critical step by power iteration on the linearised operator (see [`time_step`]).
+    fn compute_time_step(&self, materials: &Materials) -> TimeStepInfo {
+        let n = self.mesh.n_nodes();
+        let h_min = (0..self.tri.len())
+            .map(|t| triangle::min_altitude(&self.mesh, t))
+            .fold(f64::INFINITY, f64::min);
+        let mut estimate = f64::INFINITY;
+        for t in 0..self.tri.len() {
+            let m = &materials.phases[self.mesh.tri_phase[t] as usize];
+            let h = triangle::min_altitude(&self.mesh, t);
+            let pen = 0.66 * h * (m.density_kg_m3 / self.penalty_pa).sqrt();
+            estimate = estimate.min(pen).min(h / m.p_wave_speed_m_s());
+        }
+        // Stiffness: K·u = −f(X + εu)/ε with linear joints (the law's tangent at rest).
+        let eps = 1e-6 * h_min;
+        let (mut ex, mut ey) = (vec![0.0; n], vec![0.0; n]);
+        let stiffness = |ux: &[f64], uy: &[f64], ox: &mut [f64], oy: &mut [f64]| {
+            let umax = ux.iter().chain(uy).fold(0.0f64, |a, v| a.max(v.abs()));
+            let scale = if umax > 0.0 { eps / umax } else { 1.0 };
+            for i in 0..n {
+                ex[i] = self.mesh.node_x[i] + scale * ux[i];
+                ey[i] = self.mesh.node_y[i] + scale * uy[i];
+            }
+            self.static_forces(&ex, &ey, ox, oy);
+            for i in 0..n {
+                ox[i] = -ox[i] / scale;
+                oy[i] = -oy[i] / scale;
+            }
+        };
+        let lambda_k = time_step::largest_eigenvalue(&self.mass, POWER_ITERATIONS, stiffness);
+        let omega = lambda_k.max(0.0).sqrt();
+        // Damping: C·u = −f_visc(X, v = u), linear in u.
+        let lambda_c = if self.params.damping_factor > 0.0 {
+            let damping = |ux: &[f64], uy: &[f64], ox: &mut [f64], oy: &mut [f64]| {
+                for t in 0..self.tri.len() {
+                    let nd = FdemMesh::tri_nodes(t);
+                    let r = triangle::triangle_forces(
+                        &self.tri[t],
+                        nd.map(|i| self.mesh.node_x[i]),
+                        nd.map(|i| self.mesh.node_y[i]),
+                        nd.map(|i| ux[i]),
+                        nd.map(|i| uy[i]),
+                    );
+                    for k in 0..3 {
+                        ox[nd[k]] = -r.fvx[k];
+                        oy[nd[k]] = -r.fvy[k];
+                    }
+                }
+            };
+            time_step::largest_eigenvalue(&self.mass, POWER_ITERATIONS, damping)
+        } else {
+            0.0
+        };
+        let (undamped, critical) = if omega > 0.0 && omega.is_finite() {
+            let xi = lambda_c / (2.0 * omega);
+            (2.0 / omega, time_step::damped_critical_step(omega, xi))
+        } else {
+            (estimate, estimate)
+        };
+        TimeStepInfo {
+            critical_s: critical,
+            undamped_critical_s: undamped,
+            estimate_s: estimate,
+            omega_max: omega,
+            dt_s: self
+                .params
+                .time_step_override_s
+                .unwrap_or(self.params.time_step_safety * critical),
+        }
+    }
+
+    /// Elastic forces (N) at positions (x, y), zero velocity and linear joints: the operator whose
+    /// tangent sets the time step.
+    fn static_forces(&self, x: &[f64], y: &[f64], fx: &mut [f64], fy: &mut [f64]) {
+        let zero = [0.0; 3];
+        for t in 0..self.tri.len() {
+            let nd = FdemMesh::tri_nodes(t);
+            let r = triangle::triangle_forces(
+                &self.tri[t],
+                nd.map(|i| x[i]),
+                nd.map(|i| y[i]),
+                zero,
+                zero,
+            );
+            for k in 0..3 {
+                fx[nd[k]] = r.fx[k];
+                fy[nd[k]] = r.fy[k];
+            }
+        }
+        let mut status = vec![cohesive::ELASTIC; self.coh.len()];
+        let mut soft = vec![SofteningState::default(); self.coh.len()];
+        let mut force = vec![[0.0; 8]; self.coh.len()];
+        cohesive::cohesive_chunk(
+            &self.coh,
+            &self.laws,
+            &mut status,
+            &mut soft,
+            &mut force,
+            x,
+            y,
+            false,
+            false,
+        );
+        for (c, k) in self.coh.iter().enumerate() {
+            for j in 0..4 {
+                fx[k.nodes[j] as usize] += force[c][2 * j];
+                fy[k.nodes[j] as usize] += force[c][2 * j + 1];
+            }
+        }
+    }
+
+    // ----- set-up -------------------------------------------------------------------------
+
+    /// Add a hook; hooks run in the order they were added.
+    pub fn add_hook(&mut self, hook: impl Hook + 'static) {
+        self.hooks.push(Box::new(hook));
+    }
+
+    /// Add a prescribed-velocity constraint; returns its index (for hooks and reactions).
+    pub fn add_velocity_bc(&mut self, bc: VelocityBc) -> usize {
+        self.loads.bcs.push(bc);
+        self.loads.bcs.len() - 1
+    }
+
+    /// Install a contact model (PHYSICS.md §5). It runs once the first joint breaks, or from the
+    /// start if it says it is [`ContactModel::always_active`].
+    pub fn set_contact_model(&mut self, model: Box<dyn ContactModel>) {
+        self.contact_active = model.always_active() || !self.broken.is_empty();
+        self.contact = Some(model);
+    }
+
+    /// Positions (m) for setting an initial state; call before the first step.
+    pub fn positions_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.x, &mut self.y)
+    }
+
+    /// Velocities (m/s) for setting an initial state (taken as v^{−½}).
+    pub fn velocities_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.vx, &mut self.vy)
+    }
+
+    // ----- the step -----------------------------------------------------------------------
+
+    /// Take `steps` steps, or fewer if a hook asks to stop.
+    pub fn run(&mut self, steps: u64) -> Result<RunEnd, SolverError> {
+        for _ in 0..steps {
+            self.step()?;
+            if let Some(reason) = self.stop.take() {
+                return Ok(RunEnd::Stopped(reason));
+            }
+        }
+        Ok(RunEnd::Completed)
+    }
+
+    /// One explicit step: cohesive → triangles → contact → hooks → integrate → monitors.
+    pub fn step(&mut self) -> Result<(), SolverError> {
+        let energy_due = self.step % self.params.energy_interval == 0;
+
+        let t0 = Instant::now();
+        let joints = self.cohesive_stage(energy_due);
+        let t1 = Instant::now();
+        let strain_tri = self.triangle_stage(energy_due);
+        let t2 = Instant::now();
+        let contact = self.contact_stage();
+        let t3 = Instant::now();
+        let (ext_a, ext_b) = self.hook_stage();
+        let t4 = Instant::now();
+        let sums = self.integrate_stage();
+        let t5 = Instant::now();
+
+        // ----- monitors -----
+        let half_dt = 0.5 * self.time_step.dt_s;
+        if joints.newly_broken > 0 {
+            self.record_breaks();
+        }
+        if !(sums.kinetic.is_finite() && strain_tri.is_finite()) {
+            return Err(self.non_finite("kinetic or strain energy"));
+        }
+        let ext_a = ext_a + half_dt * sums.gravity_a;
+        let ext_b = ext_b + half_dt * sums.gravity_b + contact.boundary_work_j;
+        let (damp_a, damp_b) = (half_dt * sums.damping_a, half_dt * sums.damping_b);
+        self.acc.fracture_j += joints.dissipated;
+        self.acc.friction_j += contact.friction_dissipated_j;
+        self.last_contact = contact;
+        let first = self.step == 0;
+        if energy_due {
+            let strain = strain_tri + joints.stored;
+            if first {
+                self.acc.initial_j = strain + sums.kinetic + contact.contact_energy_j;
+            }
+            let (ea, da) = if first { (0.0, 0.0) } else { (ext_a, damp_a) };
+            self.budget = energy::budget(
+                &self.acc,
+                ea,
+                da,
+                strain,
+                sums.kinetic,
+                contact.contact_energy_j,
+            );
+            self.budget_step = self.step;
+            self.check_energy()?;
+        }
+        if first {
+            self.acc.external_j += ext_b;
+            self.acc.damping_j += damp_b;
+        } else {
+            self.acc.external_j += ext_a + ext_b;
+            self.acc.damping_j += damp_a + damp_b;
+        }
+        self.step += 1;
+        self.time_s = self.step as f64 * self.time_step.dt_s;
+        let mut hooks = std::mem::take(&mut self.hooks);
+        for h in &mut hooks {
+            if let Control::Stop(reason) = h.end_of_step(self) {
+                self.stop.get_or_insert(reason);
+            }
+        }
+        self.hooks = hooks;
+        let t6 = Instant::now();
+
+        let tm = &mut self.timers;
+        tm.cohesive += t1 - t0;
+        tm.triangles += t2 - t1;
+        tm.contact += t3 - t2;
+        tm.hooks += t4 - t3;
+        tm.integrate += t5 - t4;
+        tm.monitors += t6 - t5;
+        Ok(())
+    }
+
+    /// Joint forces into the per-element buffers, in parallel chunks.
+    fn cohesive_stage(&mut self, want_energy: bool) -> CohesiveSums {
+        let (x, y, laws) = (&self.x, &self.y, &self.laws);
+        let fracture = self.params.fracture;
+        self.coh
+            .par_chunks(COH_CHUNK)
+            .zip(self.coh_status.par_chunks_mut(COH_CHUNK))
+            .zip(self.coh_soft.par_chunks_mut(COH_CHUNK))
+            .zip(self.coh_force.par_chunks_mut(COH_CHUNK))
+            .map(|(((k, st), so), f)| {
+                cohesive::cohesive_chunk(k, laws, st, so, f, x, y, fracture, want_energy)
+            })
+            .collect_into_vec(&mut self.scratch_coh);
+        let mut total = CohesiveSums::default();
+        for s in &self.scratch_coh {
+            total.dissipated += s.dissipated;
+            total.stored += s.stored;
+            total.newly_broken += s.newly_broken;
+        }
+        total
+    }
+
+    /// Triangle forces into the nodes they own, plus the joint forces on those nodes.
+    fn triangle_stage(&mut self, want_energy: bool) -> f64 {
+        let (x, y, vx, vy) = (&self.x, &self.y, &self.vx, &self.vy);
+        let (tri, cf) = (&self.tri, &self.coh_force);
+        let (start, slot) = (&self.node_coh_start, &self.node_coh_slot);
+        self.fx
+            .par_chunks_mut(3 * TRI_CHUNK)
+            .zip(self.fy.par_chunks_mut(3 * TRI_CHUNK))
+            .zip(self.fvx.par_chunks_mut(3 * TRI_CHUNK))
+            .zip(self.fvy.par_chunks_mut(3 * TRI_CHUNK))
+            .enumerate()
+            .map(|(chunk, (((fx, fy), fvx), fvy))| {
+                let first = chunk * TRI_CHUNK;
+                let mut energy = 0.0;
+                for lt in 0..fx.len() / 3 {
+                    let n0 = 3 * (first + lt);
+                    let r = triangle::triangle_forces(
+                        &tri[first + lt],
+                        [x[n0], x[n0 + 1], x[n0 + 2]],
+                        [y[n0], y[n0 + 1], y[n0 + 2]],
+                        [vx[n0], vx[n0 + 1], vx[n0 + 2]],
+                        [vy[n0], vy[n0 + 1], vy[n0 + 2]],
+                    );
+                    for k in 0..3 {
+                        let node = n0 + k;
+                        let (mut gx, mut gy) = (r.fx[k], r.fy[k]);
+                        for &s in &slot[start[node] as usize..start[node + 1] as usize] {
+                            let (c, j) = ((s / 4) as usize, 2 * (s % 4) as usize);
+                            gx += cf[c][j];
+                            gy += cf[c][j + 1];
+                        }
+                        fx[3 * lt + k] = gx;
+                        fy[3 * lt + k] = gy;
+                        fvx[3 * lt + k] = r.fvx[k];
+                        fvy[3 * lt + k] = r.fvy[k];
+                    }
+                    if want_energy {
+                        energy += r.strain_energy;
+                    }
+                }
+                energy
+            })
+            .collect_into_vec(&mut self.scratch_tri);
+        self.scratch_tri.iter().sum()
+    }
+
+    /// The contact model, once active.
+    fn contact_stage(&mut self) -> ContactSums {
+        match (
+            &mut self.contact,
+            self.contact_active && self.params.contact,
+        ) {
+            (Some(model), true) => model.compute(
+                &self.x,
+                &self.y,
+                &self.vx,
+                &self.vy,
+                self.time_step.dt_s,
+                &mut self.fx,
+                &mut self.fy,
+            ),
+            _ => ContactSums::default(),
+        }
+    }
+
+    /// Hooks push loads and set BC velocities; apply them and return their work halves
+    /// (before, after x^n), J.
+    fn hook_stage(&mut self) -> (f64, f64) {
+        let mut loads = std::mem::take(&mut self.loads);
+        loads.nodal.clear();
+        let mut hooks = std::mem::take(&mut self.hooks);
+        for h in &mut hooks {
+            h.apply_loads(self, &mut loads);
+        }
+        self.hooks = hooks;
+
+        let dt = self.time_step.dt_s;
+        let [gx, gy] = self.params.gravity_m_s2;
+        let (mut wa, mut wb) = (0.0, 0.0);
+        for l in &loads.nodal {
+            let n = l.node as usize;
+            self.fx[n] += l.fx;
+            self.fy[n] += l.fy;
+        }
+        for bc in &mut loads.bcs {
+            bc.reaction_n = 0.0;
+            let (f, v, g) = match bc.axis {
+                Axis::X => (&mut self.fx, &self.vx, gx),
+                Axis::Y => (&mut self.fy, &self.vy, gy),
+            };
+            for &node in &bc.nodes {
+                let n = node as usize;
+                let m = self.mass[n];
+                // The force that takes v^{n−½} to the prescribed v^{n+½}; the BC supplies the rest.
+                let needed = m * (bc.velocity_m_s - v[n]) / dt - m * g;
+                let reaction = needed - f[n];
+                f[n] = needed;
+                bc.reaction_n += reaction;
+                wa += reaction * v[n];
+                wb += reaction * bc.velocity_m_s;
+            }
+        }
+        for l in &loads.nodal {
+            let n = l.node as usize;
+            let im = self.inv_mass[n];
+            let (v0x, v0y) = (self.vx[n], self.vy[n]);
+            let (v1x, v1y) = (
+                v0x + dt * (self.fx[n] * im + gx),
+                v0y + dt * (self.fy[n] * im + gy),
+            );
+            wa += l.fx * v0x + l.fy * v0y;
+            wb += l.fx * v1x + l.fy * v1y;
+        }
+        self.loads = loads;
+        (0.5 * dt * wa, 0.5 * dt * wb)
+    }
+
+    /// Central differences over all nodes, with the kinetic energy and the power sums.
+    fn integrate_stage(&mut self) -> IntegrateSums {
+        let dt = self.time_step.dt_s;
+        let [gx, gy] = self.params.gravity_m_s2;
+        let (fx, fy, fvx, fvy) = (&self.fx, &self.fy, &self.fvx, &self.fvy);
+        let (mass, inv_mass) = (&self.mass, &self.inv_mass);
+        self.x
+            .par_chunks_mut(NODE_CHUNK)
+            .zip(self.y.par_chunks_mut(NODE_CHUNK))
+            .zip(self.vx.par_chunks_mut(NODE_CHUNK))
+            .zip(self.vy.par_chunks_mut(NODE_CHUNK))
+            .enumerate()
+            .map(|(chunk, (((x, y), vx), vy))| {
+                let base = chunk * NODE_CHUNK;
+                let mut s = IntegrateSums::default();
+                for i in 0..x.len() {
+                    let g = base + i;
+                    let (m, im) = (mass[g], inv_mass[g]);
+                    let (v0x, v0y) = (vx[i], vy[i]);
+                    let v1x = v0x + dt * (fx[g] * im + gx);
+                    let v1y = v0y + dt * (fy[g] * im + gy);
+                    s.kinetic += 0.5 * m * (v0x * v1x + v0y * v1y);
+                    s.damping_a -= fvx[g] * v0x + fvy[g] * v0y;
+                    s.damping_b -= fvx[g] * v1x + fvy[g] * v1y;
+                    s.gravity_a += m * (gx * v0x + gy * v0y);
+                    s.gravity_b += m * (gx * v1x + gy * v1y);
+                    vx[i] = v1x;
+                    vy[i] = v1y;
+                    x[i] += dt * v1x;
+                    y[i] += dt * v1y;
+                }
+                s
+            })
+            .collect_into_vec(&mut self.scratch_int);
+        let mut t = IntegrateSums::default();
+        for s in &self.scratch_int {
+            t.kinetic += s.kinetic;
+            t.damping_a += s.damping_a;
+            t.damping_b += s.damping_b;
+            t.gravity_a += s.gravity_a;
+            t.gravity_b += s.gravity_b;
+        }
+        t
+    }
+
+    /// Record the joints that broke this step (in element order) and hand them to contact.
+    fn record_breaks(&mut self) {
+        for c in 0..self.coh.len() {
+            if self.coh_status[c] != cohesive::JUST_BROKEN {
+                continue;
+            }
+            let st = &self.coh_soft[c];
+            self.broken.push(BrokenJoint {
+                cohesive: c as u32,
+                kind: self.mesh.coh_kind[c],
+                mode: st.mode(),
+                mode_ii_ratio: st.mode_ii_ratio,
+                time_s: self.time_s,
+                step: self.step,
+            });
+            if let Some(model) = &mut self.contact {
+                model.activate_broken(&self.mesh, c);
+            }
+        }
+        if self.contact.is_some() {
+            self.contact_active = true;
+        }
+    }
+
+    /// The instability detector: more energy stored and dissipated than was put in.
+    fn check_energy(&self) -> Result<(), SolverError> {
+        let b = &self.budget;
+        let input = b.external_j + self.acc.initial_j;
+        let output = energy::stored_and_dissipated(b);
+        if !output.is_finite() {
+            return Err(self.non_finite("energy"));
+        }
+        let excess = output - input;
+        if excess > self.params.instability_tolerance * input.abs().max(output.abs())
+            && excess > 0.0
+        {
+            return Err(SolverError::EnergyGrowth {
+                excess_j: excess,
+                input_j: input,
+                step: self.step,
+                time_s: self.time_s,
+                dt_s: self.time_step.dt_s,
+                critical_s: self.time_step.critical_s,
+            });
+        }
+        Ok(())
+    }
+
+    fn non_finite(&self, quantity: &'static str) -> SolverError {
+        SolverError::NonFinite {
+            quantity,
+            step: self.step,
+            time_s: self.time_s,
+            dt_s: self.time_step.dt_s,
+            critical_s: self.time_step.critical_s,
+        }
+    }
+
+    /// Evaluate the joint and triangle forces at the current state without advancing time
+    /// (verification: the patch test reads [`Solver::forces`] afterwards). Joint damage may grow.
+    pub fn evaluate_forces(&mut self) {
+        let joints = self.cohesive_stage(false);
+        if joints.newly_broken > 0 {
+            self.record_breaks();
+        }
+        self.triangle_stage(false);
+    }
+
+    // ----- results ------------------------------------------------------------------------
+
+    /// The parameters in use.
+    pub fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &FdemMesh {
+        &self.mesh
+    }
+
+    /// Joint penalty p, Pa.
+    pub fn penalty_pa(&self) -> f64 {
+        self.penalty_pa
+    }
+
+    /// The time step and the critical step it came from.
+    pub fn time_step(&self) -> &TimeStepInfo {
+        &self.time_step
+    }
+
+    /// Step in use, s.
+    pub fn dt_s(&self) -> f64 {
+        self.time_step.dt_s
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Triangles + cohesive elements (for element-steps per second).
+    pub fn n_elements(&self) -> usize {
+        self.tri.len() + self.coh.len()
+    }
+
+    /// Node x, m.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Node y, m.
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Node velocities v^{n+½} after the last step (x, y), m/s.
+    pub fn velocities(&self) -> (&[f64], &[f64]) {
+        (&self.vx, &self.vy)
+    }
+
+    /// Nodal forces of the last evaluation (internal + contact + loads + BC reactions), N.
+    pub fn forces(&self) -> (&[f64], &[f64]) {
+        (&self.fx, &self.fy)
+    }
+
+    /// Lumped nodal masses ρA₀t/3, kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.mass
+    }
+
+    /// A velocity constraint and its last reaction.
+    pub fn bc(&self, index: usize) -> &VelocityBc {
+        &self.loads.bcs[index]
+    }
+
+    /// Energy budget at the last monitor step ([`Solver::energy_step`]).
+    pub fn energy(&self) -> EnergyBudget {
+        self.budget
+    }
+
+    /// The step the last energy budget refers to (its state is x at that step).
+    pub fn energy_step(&self) -> u64 {
+        self.budget_step
+    }
+
+    /// Energy stored at step 0 (initial velocities and strains), J: part of the input.
+    pub fn initial_energy_j(&self) -> f64 {
+        self.acc.initial_j
+    }
+
+    /// Contact sums of the last step.
+    pub fn last_contact(&self) -> ContactSums {
+        self.last_contact
+    }
+
+    /// Every joint broken so far, in the order they broke.
+    pub fn broken_joints(&self) -> &[BrokenJoint] {
+        &self.broken
+    }
+
+    /// Broken joints counted by boundary kind and failure mode.
+    pub fn crack_counts(&self) -> CrackCounts {
+        let mut counts = CrackCounts::default();
+        for b in &self.broken {
+            let k: &mut ModeCounts = match b.kind {
+                BoundaryKind::Intraphase => &mut counts.intraphase,
+                BoundaryKind::Homophase => &mut counts.homophase,
+                BoundaryKind::Interphase => &mut counts.interphase,
+            };
+            match b.mode {
+                FailureMode::ModeI => k.mode_i += 1,
+                FailureMode::ModeII => k.mode_ii += 1,
+                FailureMode::Mixed => k.mixed += 1,
+            }
+        }
+        counts.with_total()
+    }
+
+    /// Largest damage D of each cohesive element's points (1 or more: broken), –.
+    pub fn damage(&self, cohesive: usize) -> f64 {
+        match self.coh_status[cohesive] {
+            cohesive::ELASTIC => 0.0,
+            cohesive::SOFTENING => self.coh_soft[cohesive]
+                .dmax
+                .iter()
+                .copied()
+                .fold(0.0, f64::max),
+            _ => 1.0,
+        }
+    }
+
+    /// Whether a cohesive element is broken.
+    pub fn is_broken(&self, cohesive: usize) -> bool {
+        self.coh_status[cohesive] >= cohesive::JUST_BROKEN
+    }
+
+    /// Cauchy stress [σxx, σyy, σxy] of a triangle, Pa.
+    pub fn triangle_stress(&self, t: usize) -> [f64; 3] {
+        let nd = FdemMesh::tri_nodes(t);
+        triangle::cauchy_stress(&self.tri[t], nd.map(|i| self.x[i]), nd.map(|i| self.y[i]))
+    }
+
+    /// Wall time by stage.
+    pub fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+
+    /// Reset the stage timers (e.g. after a warm-up).
+    pub fn reset_timers(&mut self) {
+        self.timers = StageTimers::default();
+    }
+}

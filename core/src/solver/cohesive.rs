@@ -1,0 +1,430 @@
+//! The 4-node intrinsic cohesive element (PHYSICS.md §4; Munjiza 2004 ch. 8; Y-Geo, Mahabadi
+//! et al. 2012; softening after Evans & Marathe 1968).
+//!
+//! Opening o = Δx·n and slip s = Δx·e, Δx = x_B − x_A, on the current mid-line of the two faces,
+//! integrated at its two ends and its midpoint with Simpson weights h/6, 4h/6, h/6 (h the initial
+//! edge length). Per point, with k = p/h:
+//! - o < 0: σ = k·o (penalty, no damage); shear strength f_s = c − σ tan φ; else f_s = c.
+//! - o_p = 2h f_t/p = 2f_t/k, s_p = 2f_s/k; σ = g(o/o_p)·z(D)·f_t, τ = sgn(s)·g(|s|/s_p)·z(D)·f_s with
+//!   g(ξ) = 2ξ − ξ² below 1 and 1 beyond: the parabolic pre-peak and the softening plateau.
+//! - D_I = (o − o_p)/o_t, D_II = (|s| − s_p)/s_t (negative parts 0), D = √(D_I² + D_II²), kept as a
+//!   running maximum (no healing); z is the Evans–Marathe curve.
+//! - o_t = G_I/(Z̄ f_t), s_t = G_II/(Z̄ f_s), Z̄ = ∫₀¹ z dD = 0.3863 (not Y-Geo's 3G/f_t), so that
+//!   the softening branch dissipates exactly G.
+//!
+//! Energy: for a fixed damage D the law derives from the potential
+//! ψ = z(D)·[f_t o_p Γ(o/o_p) + f_s s_p Γ(|s|/s_p)] (plus ½k o² in compression), Γ' = g, so the
+//! dissipation of a softening point is its work minus Δψ, accumulated step by step (trapezoid).
+//! A joint that breaks releases the elastic energy it still stores (½·(2/3)·f_t·o_p per unit
+//! length at most, ≪ G for a stiff penalty) into the fracture term.
+
+use crate::topology::BoundaryKind;
+
+use super::params::CohesiveLaw;
+
+/// Evans–Marathe softening constants a, b, c (PHYSICS.md §4).
+const EM_A: f64 = 0.63;
+const EM_B: f64 = 1.8;
+const EM_C: f64 = 6.0;
+
+/// ∫₀¹ z(D) dD of the Evans–Marathe curve (0.3863 to four digits; the exact value is used so that
+/// the softening branch dissipates G to round-off).
+pub const SOFTENING_INTEGRAL: f64 = 0.386_307_294_744_575;
+
+/// Evans–Marathe softening z(D): z(0) = 1, z(1) = 0, ∫₀¹ z = [`SOFTENING_INTEGRAL`].
+#[inline]
+pub fn softening(d: f64) -> f64 {
+    let ab = EM_A + EM_B;
+    let first = 1.0 - (ab - 1.0) / ab * (d * (EM_A + EM_C * EM_B) / (ab * (1.0 - ab))).exp();
+    let one_d = 1.0 - d;
+    first * (EM_A * one_d + EM_B * one_d.powi(EM_C as i32))
+}
+
+/// Shape of the pre-peak parabola and the plateau: g(ξ) = 2ξ − ξ² for ξ < 1, else 1.
+#[inline(always)]
+fn shape(xi: f64) -> f64 {
+    if xi < 1.0 { xi * (2.0 - xi) } else { 1.0 }
+}
+
+/// Γ(ξ) = ∫₀^ξ g: ξ² − ξ³/3 for ξ < 1, ξ − 1/3 beyond.
+#[inline(always)]
+fn shape_integral(xi: f64) -> f64 {
+    if xi < 1.0 {
+        xi * xi * (1.0 - xi / 3.0)
+    } else {
+        xi - 1.0 / 3.0
+    }
+}
+
+/// Failure mode of a broken joint (PHYSICS.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum FailureMode {
+    /// Opening only: the slip never passed its peak.
+    ModeI = 1,
+    /// Sliding only: the opening never passed its peak.
+    ModeII = 2,
+    /// Both passed their peaks.
+    Mixed = 3,
+}
+
+/// One broken joint, as recorded at the step it broke.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrokenJoint {
+    /// Cohesive element index.
+    pub cohesive: u32,
+    /// What it joined.
+    pub kind: BoundaryKind,
+    /// How it failed.
+    pub mode: FailureMode,
+    /// D_II / D at breakage, averaged over its broken points (0 pure mode I, 1 pure mode II).
+    pub mode_ii_ratio: f64,
+    /// Simulated time of breakage, s.
+    pub time_s: f64,
+    /// Step of breakage.
+    pub step: u64,
+}
+
+/// Per-law constants of the joint law, SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LawConst {
+    ft: f64,
+    c: f64,
+    tan_phi: f64,
+    /// o_t·f_t·Z̄ = G_I: store 1/o_t = Z̄ f_t / G_I.
+    inv_ot: f64,
+    /// Z̄ / G_II (s_t = G_II/(Z̄ f_s), so 1/s_t = f_s · this).
+    z_over_gii: f64,
+}
+
+impl From<&CohesiveLaw> for LawConst {
+    fn from(l: &CohesiveLaw) -> Self {
+        Self {
+            ft: l.tensile_strength_pa,
+            c: l.cohesion_pa,
+            tan_phi: l.tan_friction,
+            inv_ot: SOFTENING_INTEGRAL * l.tensile_strength_pa / l.fracture_energy_i_j_m2,
+            z_over_gii: SOFTENING_INTEGRAL / l.fracture_energy_ii_j_m2,
+        }
+    }
+}
+
+/// Constants of one cohesive element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct CohesiveConst {
+    /// `[A.P, A.Q, B.P, B.Q]`.
+    pub nodes: [u32; 4],
+    /// k = p/h, Pa/m.
+    pub k: f64,
+    /// h·t: initial length times thickness, m².
+    pub ht: f64,
+    /// Index into the law table.
+    pub law: u32,
+}
+
+/// Status codes of a cohesive element.
+pub(crate) const ELASTIC: u8 = 0;
+pub(crate) const SOFTENING: u8 = 1;
+pub(crate) const JUST_BROKEN: u8 = 2;
+pub(crate) const BROKEN: u8 = 3;
+
+/// History of a joint that has passed its peak somewhere.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct SofteningState {
+    /// Running maximum of D at P, M, Q.
+    pub dmax: [f64; 3],
+    /// Previous (o, s, σ, τ, ψ) at each point, for the trapezoidal dissipation.
+    pub prev: [[f64; 5]; 3],
+    /// The opening passed its peak at some point and time.
+    pub opened: bool,
+    /// The slip passed its peak at some point and time.
+    pub slid: bool,
+    /// D_II/D at breakage.
+    pub mode_ii_ratio: f64,
+}
+
+/// Result at one integration point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PointLaw {
+    /// Normal traction σ (positive in tension), Pa.
+    pub sigma: f64,
+    /// Shear traction τ, Pa.
+    pub tau: f64,
+    /// Updated running maximum of damage.
+    pub dmax: f64,
+    /// Stored energy per unit area ψ, J/m².
+    pub psi: f64,
+    /// Mode I damage part (≥ 0).
+    pub d_i: f64,
+    /// Mode II damage part (≥ 0).
+    pub d_ii: f64,
+}
+
+/// The joint law at one point: tractions from opening `o` and slip `s` (m), stiffness `k` = p/h.
+#[inline(always)]
+pub(crate) fn point_law(
+    law: &LawConst,
+    k: f64,
+    o: f64,
+    s: f64,
+    dmax: f64,
+    fracture: bool,
+) -> PointLaw {
+    if !fracture {
+        // Fracture off: the joint is its linear penalty spring, the tangent of the law at 0.
+        return PointLaw {
+            sigma: k * o,
+            tau: k * s,
+            dmax: 0.0,
+            psi: 0.5 * k * (o * o + s * s),
+            d_i: 0.0,
+            d_ii: 0.0,
+        };
+    }
+    let compression = o < 0.0;
+    let sigma_c = k * o;
+    let fs = if compression {
+        law.c - sigma_c * law.tan_phi
+    } else {
+        law.c
+    };
+    let op = 2.0 * law.ft / k;
+    let sp = 2.0 * fs / k;
+    let abs_s = s.abs();
+    let (mut z, mut dnew, mut d_i, mut d_ii) = (1.0, dmax, 0.0, 0.0);
+    if dmax > 0.0 || o > op || abs_s > sp {
+        d_i = ((o - op) * law.inv_ot).max(0.0);
+        d_ii = ((abs_s - sp) * fs * law.z_over_gii).max(0.0);
+        dnew = dmax.max((d_i * d_i + d_ii * d_ii).sqrt());
+        z = if dnew >= 1.0 { 0.0 } else { softening(dnew) };
+    }
+    let xi_o = o / op;
+    let xi_s = abs_s / sp;
+    let (sigma, psi_n) = if compression {
+        (sigma_c, 0.5 * sigma_c * o)
+    } else {
+        (
+            z * law.ft * shape(xi_o),
+            z * law.ft * op * shape_integral(xi_o),
+        )
+    };
+    let tau_mag = z * fs * shape(xi_s);
+    PointLaw {
+        sigma,
+        tau: if s < 0.0 { -tau_mag } else { tau_mag },
+        dmax: dnew,
+        psi: psi_n + z * fs * sp * shape_integral(xi_s),
+        d_i,
+        d_ii,
+    }
+}
+
+/// Simpson weights of P, M, Q as fractions of h.
+const WEIGHTS: [f64; 3] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
+
+/// Sums one chunk of the cohesive stage returns.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct CohesiveSums {
+    /// Energy dissipated by softening (and released at breakage) this step, J.
+    pub dissipated: f64,
+    /// Elastic energy stored in unbroken joints, J (only when asked for).
+    pub stored: f64,
+    /// Joints that broke this step.
+    pub newly_broken: usize,
+}
+
+/// The cohesive kernel over one chunk of elements: nodal forces `[AP, AQ, BP, BQ] × (x, y)` (N)
+/// into `force`, damage and status updated in place.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cohesive_chunk(
+    consts: &[CohesiveConst],
+    laws: &[LawConst],
+    status: &mut [u8],
+    soft: &mut [SofteningState],
+    force: &mut [[f64; 8]],
+    x: &[f64],
+    y: &[f64],
+    fracture: bool,
+    want_energy: bool,
+) -> CohesiveSums {
+    let mut sums = CohesiveSums::default();
+    for i in 0..consts.len() {
+        if status[i] >= JUST_BROKEN {
+            if status[i] == JUST_BROKEN {
+                // Recorded by the solver last step; from now on it carries nothing.
+                status[i] = BROKEN;
+            }
+            continue;
+        }
+        let kc = &consts[i];
+        let law = &laws[kc.law as usize];
+        let [ap, aq, bp, bq] = kc.nodes.map(|n| n as usize);
+        // Mid-line tangent and normal (n from A into B).
+        let px = 0.5 * (x[ap] + x[bp]);
+        let py = 0.5 * (y[ap] + y[bp]);
+        let ex = 0.5 * (x[aq] + x[bq]) - px;
+        let ey = 0.5 * (y[aq] + y[bq]) - py;
+        let inv_len = 1.0 / (ex * ex + ey * ey).sqrt();
+        let (ex, ey) = (ex * inv_len, ey * inv_len);
+        let (nx, ny) = (ey, -ex);
+        let (dpx, dpy) = (x[bp] - x[ap], y[bp] - y[ap]);
+        let (dqx, dqy) = (x[bq] - x[aq], y[bq] - y[aq]);
+        let o = [
+            dpx * nx + dpy * ny,
+            0.5 * ((dpx + dqx) * nx + (dpy + dqy) * ny),
+            dqx * nx + dqy * ny,
+        ];
+        let s = [
+            dpx * ex + dpy * ey,
+            0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
+            dqx * ex + dqy * ey,
+        ];
+        let st = &mut soft[i];
+        let dmax_in = if status[i] == SOFTENING {
+            st.dmax
+        } else {
+            [0.0; 3]
+        };
+        let pts = [0, 1, 2].map(|j| point_law(law, kc.k, o[j], s[j], dmax_in[j], fracture));
+        if status[i] == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
+            // First step past a peak: start the history (no dissipation yet at the peak).
+            status[i] = SOFTENING;
+            *st = SofteningState::default();
+            for j in 0..3 {
+                st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
+            }
+        }
+        if status[i] == SOFTENING {
+            let mut dissipated = 0.0;
+            let mut broken_points = 0;
+            let mut ratio = 0.0;
+            for j in 0..3 {
+                let p = &pts[j];
+                let [o0, s0, sig0, tau0, psi0] = st.prev[j];
+                let work =
+                    0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
+                dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
+                st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
+                st.dmax[j] = p.dmax;
+                st.opened |= p.d_i > 0.0;
+                st.slid |= p.d_ii > 0.0;
+                if p.dmax >= 1.0 {
+                    broken_points += 1;
+                    let d = (p.d_i * p.d_i + p.d_ii * p.d_ii).sqrt();
+                    if d > 0.0 {
+                        ratio += p.d_ii / d;
+                    }
+                }
+            }
+            sums.dissipated += kc.ht * dissipated;
+            if broken_points >= 2 {
+                // Whatever elastic energy the joint still holds is released with it.
+                let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
+                sums.dissipated += kc.ht * stored;
+                st.mode_ii_ratio = ratio / broken_points as f64;
+                status[i] = JUST_BROKEN;
+                sums.newly_broken += 1;
+                force[i] = [0.0; 8];
+                continue;
+            }
+        }
+        if want_energy {
+            let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
+            sums.stored += kc.ht * stored;
+        }
+        // Tractions on B (minus) and A (plus): T = σn + τe at each point, lumped to the ends.
+        let t = [0, 1, 2].map(|j| {
+            (
+                pts[j].sigma * nx + pts[j].tau * ex,
+                pts[j].sigma * ny + pts[j].tau * ey,
+            )
+        });
+        let w = kc.ht;
+        let fpx = w * (WEIGHTS[0] * t[0].0 + 0.5 * WEIGHTS[1] * t[1].0);
+        let fpy = w * (WEIGHTS[0] * t[0].1 + 0.5 * WEIGHTS[1] * t[1].1);
+        let fqx = w * (WEIGHTS[2] * t[2].0 + 0.5 * WEIGHTS[1] * t[1].0);
+        let fqy = w * (WEIGHTS[2] * t[2].1 + 0.5 * WEIGHTS[1] * t[1].1);
+        force[i] = [fpx, fpy, fqx, fqy, -fpx, -fpy, -fqx, -fqy];
+    }
+    sums
+}
+
+impl SofteningState {
+    /// The failure mode implied by this history (PHYSICS.md §4).
+    pub fn mode(&self) -> FailureMode {
+        match (self.opened, self.slid) {
+            (_, false) => FailureMode::ModeI,
+            (false, true) => FailureMode::ModeII,
+            (true, true) => FailureMode::Mixed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law() -> LawConst {
+        LawConst::from(&CohesiveLaw {
+            tensile_strength_pa: 5e6,
+            cohesion_pa: 20e6,
+            tan_friction: 0.6,
+            fracture_energy_i_j_m2: 10.0,
+            fracture_energy_ii_j_m2: 100.0,
+        })
+    }
+
+    #[test]
+    fn softening_curve_ends_and_integral() {
+        assert!((softening(0.0) - 1.0).abs() < 1e-15);
+        assert!(softening(1.0).abs() < 1e-15);
+        let n = 100_000;
+        let integral: f64 = (0..n)
+            .map(|i| softening((i as f64 + 0.5) / n as f64))
+            .sum::<f64>()
+            / n as f64;
+        assert!((integral - SOFTENING_INTEGRAL).abs() < 1e-9, "{integral}");
+        assert!((integral - 0.3863).abs() < 5e-5);
+    }
+
+    #[test]
+    fn pure_opening_peaks_at_tensile_strength_and_dissipates_gi() {
+        let l = law();
+        let k = 1.4e12 / 1e-3;
+        let op = 2.0 * 5e6 / k;
+        let ot = 10.0 / (SOFTENING_INTEGRAL * 5e6);
+        // Walk the opening to full breakage and integrate σ do.
+        let n = 200_000;
+        let (mut dmax, mut work, mut prev_sigma, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
+        let end = op + ot;
+        for i in 1..=n {
+            let o = end * i as f64 / n as f64;
+            let p = point_law(&l, k, o, 0.0, dmax, true);
+            dmax = p.dmax;
+            work += 0.5 * (prev_sigma + p.sigma) * end / n as f64;
+            prev_sigma = p.sigma;
+            peak = peak.max(p.sigma);
+        }
+        assert!((peak / 5e6 - 1.0).abs() < 1e-6);
+        let expected = 10.0 + 2.0 / 3.0 * 5e6 * op;
+        assert!((work / expected - 1.0).abs() < 1e-4, "{work} vs {expected}");
+        assert!(dmax >= 1.0);
+    }
+
+    #[test]
+    fn compression_raises_shear_strength_by_friction() {
+        let l = law();
+        let k = 1e15;
+        let o = -10e6 / k; // σ_n = −10 MPa
+        let mut peak = 0.0f64;
+        let mut dmax = 0.0;
+        for i in 1..2000 {
+            let s = i as f64 * 1e-10;
+            let p = point_law(&l, k, o, s, dmax, true);
+            dmax = p.dmax;
+            peak = peak.max(p.tau);
+        }
+        let expected = 20e6 + 10e6 * 0.6;
+        assert!((peak / expected - 1.0).abs() < 1e-4, "{peak}");
+    }
+}

@@ -1,0 +1,65 @@
+//! The stable time step from the actual mesh (PHYSICS.md §6).
+//!
+//! Central differences are stable for Δt ≤ 2/ω_max (undamped) and Δt ≤ (2/ω)(√(1+ξ²) − ξ) for a
+//! mode with damping ratio ξ. ω_max² is the largest eigenvalue of M⁻¹K: it is found by power
+//! iteration on the assembled (linearised, initial-state) operator, through the element kernels
+//! themselves, so the result is the mesh's own critical step, not a rule of thumb. The rule of
+//! thumb of PHYSICS.md §6 (Δt ≈ 0.66 h_min √(ρ/p), bulk h/c_p) is reported beside it.
+
+/// The time step and how it was found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeStepInfo {
+    /// Critical step 2/ω_max·(√(1+ξ²) − ξ) of the mesh, s.
+    pub critical_s: f64,
+    /// Undamped critical step 2/ω_max, s.
+    pub undamped_critical_s: f64,
+    /// Rule of thumb min(0.66 h_min √(ρ/p), h_min/c_p) over all triangles, s.
+    pub estimate_s: f64,
+    /// Largest angular frequency ω_max, rad/s.
+    pub omega_max: f64,
+    /// Step in use, s.
+    pub dt_s: f64,
+}
+
+/// Largest eigenvalue of M⁻¹A for a symmetric positive semi-definite A given by `apply`
+/// (`apply(u_x, u_y, out_x, out_y)` writes A·u), by power iteration on M^{-1/2} A M^{-1/2}.
+/// Deterministic: the start vector is a fixed hash of the node index.
+pub fn largest_eigenvalue(
+    mass: &[f64],
+    iterations: usize,
+    mut apply: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]),
+) -> f64 {
+    let n = mass.len();
+    let inv_sqrt_m: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
+    let hash = |i: usize| {
+        let h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        (h as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let mut qx: Vec<f64> = (0..n).map(|i| hash(2 * i)).collect();
+    let mut qy: Vec<f64> = (0..n).map(|i| hash(2 * i + 1)).collect();
+    let (mut ux, mut uy) = (vec![0.0; n], vec![0.0; n]);
+    let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+    let mut lambda = 0.0;
+    for _ in 0..iterations {
+        let norm = qx.iter().chain(&qy).map(|v| v * v).sum::<f64>().sqrt();
+        if norm == 0.0 || !norm.is_finite() {
+            break;
+        }
+        for i in 0..n {
+            ux[i] = qx[i] / norm * inv_sqrt_m[i];
+            uy[i] = qy[i] / norm * inv_sqrt_m[i];
+        }
+        apply(&ux, &uy, &mut ax, &mut ay);
+        lambda = (0..n).map(|i| ux[i] * ax[i] + uy[i] * ay[i]).sum::<f64>();
+        for i in 0..n {
+            qx[i] = ax[i] * inv_sqrt_m[i];
+            qy[i] = ay[i] * inv_sqrt_m[i];
+        }
+    }
+    lambda
+}
+
+/// Critical step of central differences for ω_max with damping ratio ξ: (2/ω)(√(1+ξ²) − ξ).
+pub fn damped_critical_step(omega_max: f64, xi: f64) -> f64 {
+    2.0 / omega_max * ((1.0 + xi * xi).sqrt() - xi)
+}

@@ -35,6 +35,7 @@ pub mod contact_stage;
 pub mod energy;
 pub mod hooks;
 pub mod params;
+pub mod setups;
 pub mod time_step;
 pub mod triangle;
 

@@ -41,7 +41,11 @@ fn bar_wave_arrives_at_l_over_c_with_amplitude_rho_c_v0() {
     };
     let mut s = Solver::new(&mesh, &Materials::single(phase, joint), params).unwrap();
     let eps = 1e-9;
-    s.add_velocity_bc(VelocityBc::new(nodes_where(&mesh, |x, _| x < eps), Axis::X, v0));
+    s.add_velocity_bc(VelocityBc::new(
+        nodes_where(&mesh, |x, _| x < eps),
+        Axis::X,
+        v0,
+    ));
     let far = nodes_where(&mesh, |x, _| x > l - eps);
     let (dx, dy) = (l / nx as f64, h / ny as f64);
     let m_app = joint_compliant_modulus(e, s.penalty_pa(), dy / dx);
@@ -49,7 +53,11 @@ fn bar_wave_arrives_at_l_over_c_with_amplitude_rho_c_v0() {
     // Gauge: the column of cells [L/2, L/2 + Δx]; its centroids average at L/2 + Δx/2.
     let gauge: Vec<usize> = (0..mesh.n_triangles())
         .filter(|&t| {
-            let xc = FdemMesh::tri_nodes(t).iter().map(|&n| mesh.node_x[n]).sum::<f64>() / 3.0;
+            let xc = FdemMesh::tri_nodes(t)
+                .iter()
+                .map(|&n| mesh.node_x[n])
+                .sum::<f64>()
+                / 3.0;
             xc > l / 2.0 && xc < l / 2.0 + dx
         })
         .collect();
@@ -59,7 +67,11 @@ fn bar_wave_arrives_at_l_over_c_with_amplitude_rho_c_v0() {
     for _ in 0..steps {
         s.step().unwrap();
         let sxx = gauge.iter().map(|&t| s.triangle_stress(t)[0]).sum::<f64>() / gauge.len() as f64;
-        let vend = far.iter().map(|&n| s.velocities().0[n as usize]).sum::<f64>() / far.len() as f64;
+        let vend = far
+            .iter()
+            .map(|&n| s.velocities().0[n as usize])
+            .sum::<f64>()
+            / far.len() as f64;
         history.push((s.time_s(), sxx, vend));
     }
     let sigma = wave_stress(rho, c, v0);
@@ -78,8 +90,17 @@ fn bar_wave_arrives_at_l_over_c_with_amplitude_rho_c_v0() {
         100.0 * (t_end * c / l - 1.0),
         100.0 * (amplitude / sigma - 1.0)
     );
-    assert!((t_stress * c / x_gauge - 1.0).abs() < 0.02, "gauge arrival {t_stress:e} s");
-    assert!((t_end * c / l - 1.0).abs() < 0.02, "end arrival {t_end:e} s");
-    assert!((amplitude / sigma - 1.0).abs() < 0.02, "amplitude {amplitude:e} vs {sigma:e} Pa");
+    assert!(
+        (t_stress * c / x_gauge - 1.0).abs() < 0.02,
+        "gauge arrival {t_stress:e} s"
+    );
+    assert!(
+        (t_end * c / l - 1.0).abs() < 0.02,
+        "end arrival {t_end:e} s"
+    );
+    assert!(
+        (amplitude / sigma - 1.0).abs() < 0.02,
+        "amplitude {amplitude:e} vs {sigma:e} Pa"
+    );
     assert!(s.energy().balance_error < 0.01, "{:?}", s.energy());
 }

@@ -67,7 +67,11 @@ fn direct_tension_peaks_at_ft_and_dissipates_gi_times_length() {
     };
     let mut s = Solver::new(&mesh, &materials, SolverParams::default()).unwrap();
     let eps = 1e-9;
-    s.add_velocity_bc(VelocityBc::new(nodes_where(&mesh, |_, y| y < eps), Axis::Y, 0.0));
+    s.add_velocity_bc(VelocityBc::new(
+        nodes_where(&mesh, |_, y| y < eps),
+        Axis::Y,
+        0.0,
+    ));
     s.add_velocity_bc(VelocityBc::new(
         nodes_where(&mesh, |x, y| x < eps && y < eps),
         Axis::X,
@@ -100,7 +104,11 @@ fn direct_tension_peaks_at_ft_and_dissipates_gi_times_length() {
     let broken = s.broken_joints();
     assert_eq!(broken.len(), nx, "only the interface breaks");
     assert!(broken.iter().all(|b| b.kind == BoundaryKind::Interphase));
-    assert!(broken.iter().all(|b| b.mode == FailureMode::ModeI && b.mode_ii_ratio < 1e-6));
+    assert!(
+        broken
+            .iter()
+            .all(|b| b.mode == FailureMode::ModeI && b.mode_ii_ratio < 1e-6)
+    );
 
     let sigma_peak = *peak.lock().unwrap() / w;
     let energy = s.energy();
@@ -113,9 +121,18 @@ fn direct_tension_peaks_at_ft_and_dissipates_gi_times_length() {
         100.0 * (energy.fracture_j / with_peak - 1.0),
         energy.balance_error
     );
-    assert!((sigma_peak / ft - 1.0).abs() < 0.02, "peak {sigma_peak:e} Pa");
-    assert!((energy.fracture_j / g_expected - 1.0).abs() < 0.02, "{energy:?}");
-    assert!((energy.fracture_j / with_peak - 1.0).abs() < 0.005, "{energy:?}");
+    assert!(
+        (sigma_peak / ft - 1.0).abs() < 0.02,
+        "peak {sigma_peak:e} Pa"
+    );
+    assert!(
+        (energy.fracture_j / g_expected - 1.0).abs() < 0.02,
+        "{energy:?}"
+    );
+    assert!(
+        (energy.fracture_j / with_peak - 1.0).abs() < 0.005,
+        "{energy:?}"
+    );
     assert!(energy.balance_error < 0.01, "{energy:?}");
     assert!(energy.damping_j > 0.0 && energy.external_j > 0.0);
 }

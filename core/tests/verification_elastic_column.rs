@@ -13,9 +13,7 @@
 //!                  W
 //! ```
 
-use grainfrac_core::solver::analytical::{
-    remove_joint_compliance, uniaxial_equivalents,
-};
+use grainfrac_core::solver::analytical::{remove_joint_compliance, uniaxial_equivalents};
 use grainfrac_core::solver::setups::nodes_where;
 use grainfrac_core::solver::{
     Axis, CohesiveLaw, Hook, Loads, Materials, PhaseMaterial, Solver, SolverParams, VelocityBc,
@@ -69,7 +67,11 @@ fn measure(penalty_factor: f64) -> (f64, f64, f64) {
     };
     let mut s = Solver::new(&mesh, &Materials::single(phase, joint), params).unwrap();
     let eps = 1e-9;
-    s.add_velocity_bc(VelocityBc::new(nodes_where(&mesh, |_, y| y < eps), Axis::Y, 0.0));
+    s.add_velocity_bc(VelocityBc::new(
+        nodes_where(&mesh, |_, y| y < eps),
+        Axis::Y,
+        0.0,
+    ));
     s.add_velocity_bc(VelocityBc::new(
         nodes_where(&mesh, |x, y| x < eps && y < eps),
         Axis::X,
@@ -104,7 +106,11 @@ fn measure(penalty_factor: f64) -> (f64, f64, f64) {
         exx += (mean(s.x(), &right) - mean(s.x(), &left) - W) / W;
         eyy += (mean(s.y(), &top_nodes) - H) / H;
     }
-    let (sig, exx, eyy) = (sig / window as f64, exx / window as f64, eyy / window as f64);
+    let (sig, exx, eyy) = (
+        sig / window as f64,
+        exx / window as f64,
+        eyy / window as f64,
+    );
     assert!(s.energy().balance_error < 0.01, "{:?}", s.energy());
     (sig / eyy, -exx / eyy, s.penalty_pa())
 }
@@ -118,7 +124,10 @@ fn elastic_column_recovers_e_and_nu_after_joint_compliance_correction() {
     let m = remove_joint_compliance(m_app, p, (W / NX as f64) / (H / NY as f64));
     let nu_prime = nu_app * m / m_app;
     let (e, nu) = uniaxial_equivalents(m, nu_prime);
-    eprintln!("p/E = 20: M_app {m_app:e}, E {e:e} ({:+.3} %), ν {nu:.4}", 100.0 * (e / E - 1.0));
+    eprintln!(
+        "p/E = 20: M_app {m_app:e}, E {e:e} ({:+.3} %), ν {nu:.4}",
+        100.0 * (e / E - 1.0)
+    );
     assert!((e / E - 1.0).abs() < 0.01, "E = {e:e}");
     assert!((nu / NU - 1.0).abs() < 0.01, "ν = {nu}");
 }
@@ -129,7 +138,10 @@ fn elastic_column_stiff_penalty_returns_input_e_and_nu() {
     // plane-strain measurements give the input E within 2 % and ν within 0.02.
     let (m_app, nu_app, _) = measure(1000.0);
     let (e, nu) = uniaxial_equivalents(m_app, nu_app);
-    eprintln!("p/E = 1000: E {e:e} ({:+.3} %), ν {nu:.4}", 100.0 * (e / E - 1.0));
+    eprintln!(
+        "p/E = 1000: E {e:e} ({:+.3} %), ν {nu:.4}",
+        100.0 * (e / E - 1.0)
+    );
     assert!((e / E - 1.0).abs() < 0.02, "E = {e:e}");
     assert!((nu - NU).abs() < 0.02, "ν = {nu}");
 }

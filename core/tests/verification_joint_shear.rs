@@ -117,13 +117,20 @@ fn joint_shear_peaks_at_cohesion_plus_friction_times_normal_stress() {
     s.add_hook(shear);
     s.add_hook(Reader(peak.clone(), top));
     let end = s.run((5e-4 / s.dt_s()) as u64).unwrap();
-    assert!(matches!(end, grainfrac_core::solver::RunEnd::Stopped(_)), "{end:?}");
+    assert!(
+        matches!(end, grainfrac_core::solver::RunEnd::Stopped(_)),
+        "{end:?}"
+    );
 
     let tau_peak = *peak.lock().unwrap() / w;
     let expected = joint_shear_strength(c, sigma_n, tan_phi);
     let broken = s.broken_joints();
     assert_eq!(broken.len(), 2);
-    assert!(broken.iter().all(|b| b.mode == FailureMode::ModeII && b.mode_ii_ratio > 0.999));
+    assert!(
+        broken
+            .iter()
+            .all(|b| b.mode == FailureMode::ModeII && b.mode_ii_ratio > 0.999)
+    );
     let energy = s.energy();
     eprintln!(
         "peak τ {:+.3} % of c + |σ_n| tan φ, fracture vs G_II·W {:+.3} %, balance {:.2e}",
@@ -131,12 +138,21 @@ fn joint_shear_peaks_at_cohesion_plus_friction_times_normal_stress() {
         100.0 * (energy.fracture_j / (gii * w) - 1.0),
         energy.balance_error
     );
-    assert!((tau_peak / expected - 1.0).abs() < 0.02, "τ peak {tau_peak:e} vs {expected:e}");
-    assert!((energy.fracture_j / (gii * w) - 1.0).abs() < 0.02, "{energy:?}");
+    assert!(
+        (tau_peak / expected - 1.0).abs() < 0.02,
+        "τ peak {tau_peak:e} vs {expected:e}"
+    );
+    assert!(
+        (energy.fracture_j / (gii * w) - 1.0).abs() < 0.02,
+        "{energy:?}"
+    );
     // What the joint stored at breakage goes with it: (2/3) f_s s_p + σ_n²/(2k), k = p/h.
     let k = s.penalty_pa() / (w / nx as f64);
     let stored = 2.0 / 3.0 * expected * (2.0 * expected / k) + sigma_n * sigma_n / (2.0 * k);
     let full = (gii + stored) * w;
-    assert!((energy.fracture_j / full - 1.0).abs() < 0.002, "{energy:?} vs {full}");
+    assert!(
+        (energy.fracture_j / full - 1.0).abs() < 0.002,
+        "{energy:?} vs {full}"
+    );
     assert!(energy.balance_error < 0.01, "{energy:?}");
 }

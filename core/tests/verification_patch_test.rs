@@ -32,7 +32,12 @@ fn solver(mesh: &FdemMesh) -> Solver {
         fracture_energy_i_j_m2: 10.0,
         fracture_energy_ii_j_m2: 100.0,
     };
-    Solver::new(mesh, &Materials::single(phase, joint), SolverParams::default()).unwrap()
+    Solver::new(
+        mesh,
+        &Materials::single(phase, joint),
+        SolverParams::default(),
+    )
+    .unwrap()
 }
 
 fn check_uniform_deformation(f: [f64; 4]) {

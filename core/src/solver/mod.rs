@@ -392,6 +392,7 @@ impl Solver {
             let pen = 0.66 * h * (m.density_kg_m3 / self.penalty_pa).sqrt();
             estimate = estimate.min(pen).min(h / m.p_wave_speed_m_s());
         }
+        let start = || time_step::start_vector(&self.mesh.node_x, &self.mesh.node_y);
         // Stiffness: K·u = −f(X + εu)/ε with linear joints (the law's tangent at rest).
         let eps = 1e-6 * h_min;
         let (mut ex, mut ey) = (vec![0.0; n], vec![0.0; n]);
@@ -408,7 +409,8 @@ impl Solver {
                 oy[i] = -oy[i] / scale;
             }
         };
-        let lambda_k = time_step::largest_eigenvalue(&self.mass, POWER_ITERATIONS, stiffness);
+        let lambda_k =
+            time_step::largest_eigenvalue(&self.mass, start(), POWER_ITERATIONS, stiffness);
         let omega = lambda_k.max(0.0).sqrt();
         // Damping: C·u = −f_visc(X, v = u), linear in u.
         let lambda_c = if self.params.damping_factor > 0.0 {
@@ -428,7 +430,7 @@ impl Solver {
                     }
                 }
             };
-            time_step::largest_eigenvalue(&self.mass, POWER_ITERATIONS, damping)
+            time_step::largest_eigenvalue(&self.mass, start(), POWER_ITERATIONS, damping)
         } else {
             0.0
         };

@@ -54,9 +54,13 @@ pub fn jittered_rectangle(
 ) -> Triangulation {
     let mut tri = structured_rectangle(width_m, height_m, nx, ny);
     let (dx, dy) = (width_m / nx as f64, height_m / ny as f64);
-    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut next = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
     for j in 1..ny {

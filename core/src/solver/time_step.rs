@@ -22,21 +22,16 @@ pub struct TimeStepInfo {
 }
 
 /// Largest eigenvalue of M⁻¹A for a symmetric positive semi-definite A given by `apply`
-/// (`apply(u_x, u_y, out_x, out_y)` writes A·u), by power iteration on M^{-1/2} A M^{-1/2}.
-/// Deterministic: the start vector is a fixed hash of the node index.
+/// (`apply(u_x, u_y, out_x, out_y)` writes A·u), by power iteration on M^{-1/2} A M^{-1/2}
+/// from the start vector (`qx`, `qy`).
 pub fn largest_eigenvalue(
     mass: &[f64],
+    (mut qx, mut qy): (Vec<f64>, Vec<f64>),
     iterations: usize,
     mut apply: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]),
 ) -> f64 {
     let n = mass.len();
     let inv_sqrt_m: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
-    let hash = |i: usize| {
-        let h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
-        (h as f64 / (1u64 << 53) as f64) - 0.5
-    };
-    let mut qx: Vec<f64> = (0..n).map(|i| hash(2 * i)).collect();
-    let mut qy: Vec<f64> = (0..n).map(|i| hash(2 * i + 1)).collect();
     let (mut ux, mut uy) = (vec![0.0; n], vec![0.0; n]);
     let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
     let mut lambda = 0.0;
@@ -57,6 +52,28 @@ pub fn largest_eigenvalue(
         }
     }
     lambda
+}
+
+/// A deterministic start vector that turns with the mesh: q_i = h₁(i)·r_i + h₂(i)·r_i^⊥, with
+/// r_i the node's offset from the centroid and h a fixed hash of the node index, so that a rigidly
+/// rotated problem iterates on the rotated vectors and finds the same ω_max.
+pub fn start_vector(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    let (xc, yc) = (
+        x.iter().sum::<f64>() / n as f64,
+        y.iter().sum::<f64>() / n as f64,
+    );
+    let hash = |i: usize| {
+        let h = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        (h as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    (0..n)
+        .map(|i| {
+            let (rx, ry) = (x[i] - xc, y[i] - yc);
+            let (a, b) = (hash(2 * i), hash(2 * i + 1));
+            (a * rx - b * ry, a * ry + b * rx)
+        })
+        .unzip()
 }
 
 /// Critical step of central differences for ω_max with damping ratio ξ: (2/ω)(√(1+ξ²) − ξ).

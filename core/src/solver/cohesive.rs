@@ -95,6 +95,10 @@ pub(crate) struct LawConst {
     inv_ot: f64,
     /// Z̄ / G_II (s_t = G_II/(Z̄ f_s), so 1/s_t = f_s · this).
     z_over_gii: f64,
+    /// 1/(4 f_t), 1/Pa: the pre-peak parabola is σ = k·o·(1 − k·o/(4 f_t)).
+    inv_4ft: f64,
+    /// 1/(4c), 1/Pa: the same for shear without compression.
+    inv_4c: f64,
 }
 
 impl From<&CohesiveLaw> for LawConst {
@@ -105,6 +109,8 @@ impl From<&CohesiveLaw> for LawConst {
             tan_phi: l.tan_friction,
             inv_ot: SOFTENING_INTEGRAL * l.tensile_strength_pa / l.fracture_energy_i_j_m2,
             z_over_gii: SOFTENING_INTEGRAL / l.fracture_energy_ii_j_m2,
+            inv_4ft: 0.25 / l.tensile_strength_pa,
+            inv_4c: 0.25 / l.cohesion_pa,
         }
     }
 }
@@ -219,6 +225,59 @@ pub(crate) fn point_law(
     }
 }
 
+/// Tractions (σ, τ) at the three points of a joint that is still before its peak everywhere,
+/// or `None` as soon as one point passes it (the caller then runs the full law). The same
+/// parabola as [`point_law`], written as σ = k·o·(1 − k·o/(4f_t)) to avoid divisions: this is
+/// the hot path of an intact specimen.
+#[inline(always)]
+fn pre_peak_tractions(
+    law: &LawConst,
+    k: f64,
+    o: &[f64; 3],
+    s: &[f64; 3],
+) -> Option<[(f64, f64); 3]> {
+    let mut out = [(0.0, 0.0); 3];
+    for j in 0..3 {
+        let ko = k * o[j];
+        let ks = k * s[j];
+        let (sigma, tau) = if ko < 0.0 {
+            let fs = law.c - ko * law.tan_phi;
+            if ks.abs() > 2.0 * fs {
+                return None;
+            }
+            (ko, ks * (1.0 - ks.abs() * 0.25 / fs))
+        } else {
+            if ko > 2.0 * law.ft || ks.abs() > 2.0 * law.c {
+                return None;
+            }
+            (
+                ko * (1.0 - ko * law.inv_4ft),
+                ks * (1.0 - ks.abs() * law.inv_4c),
+            )
+        };
+        out[j] = (sigma, tau);
+    }
+    Some(out)
+}
+
+/// Joint nodal forces `[AP, AQ, BP, BQ] × (x, y)` (N) from the point tractions: T = σn + τe,
+/// Simpson-weighted, the midpoint shared equally by both ends; A gets +, B gets −.
+#[inline(always)]
+fn joint_forces(
+    ht: f64,
+    (nx, ny): (f64, f64),
+    (ex, ey): (f64, f64),
+    t: &[(f64, f64); 3],
+) -> [f64; 8] {
+    let tx = |j: usize| t[j].0 * nx + t[j].1 * ex;
+    let ty = |j: usize| t[j].0 * ny + t[j].1 * ey;
+    let fpx = ht * (WEIGHTS[0] * tx(0) + 0.5 * WEIGHTS[1] * tx(1));
+    let fpy = ht * (WEIGHTS[0] * ty(0) + 0.5 * WEIGHTS[1] * ty(1));
+    let fqx = ht * (WEIGHTS[2] * tx(2) + 0.5 * WEIGHTS[1] * tx(1));
+    let fqy = ht * (WEIGHTS[2] * ty(2) + 0.5 * WEIGHTS[1] * ty(1));
+    [fpx, fpy, fqx, fqy, -fpx, -fpy, -fqx, -fqy]
+}
+
 /// Simpson weights of P, M, Q as fractions of h.
 const WEIGHTS: [f64; 3] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
 
@@ -279,6 +338,12 @@ pub(crate) fn cohesive_chunk(
             0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
             dqx * ex + dqy * ey,
         ];
+        if status[i] == ELASTIC && fracture && !want_energy {
+            if let Some(t) = pre_peak_tractions(law, kc.k, &o, &s) {
+                force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+                continue;
+            }
+        }
         let st = &mut soft[i];
         let dmax_in = if status[i] == SOFTENING {
             st.dmax
@@ -332,19 +397,8 @@ pub(crate) fn cohesive_chunk(
             let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
             sums.stored += kc.ht * stored;
         }
-        // Tractions on B (minus) and A (plus): T = σn + τe at each point, lumped to the ends.
-        let t = [0, 1, 2].map(|j| {
-            (
-                pts[j].sigma * nx + pts[j].tau * ex,
-                pts[j].sigma * ny + pts[j].tau * ey,
-            )
-        });
-        let w = kc.ht;
-        let fpx = w * (WEIGHTS[0] * t[0].0 + 0.5 * WEIGHTS[1] * t[1].0);
-        let fpy = w * (WEIGHTS[0] * t[0].1 + 0.5 * WEIGHTS[1] * t[1].1);
-        let fqx = w * (WEIGHTS[2] * t[2].0 + 0.5 * WEIGHTS[1] * t[1].0);
-        let fqy = w * (WEIGHTS[2] * t[2].1 + 0.5 * WEIGHTS[1] * t[1].1);
-        force[i] = [fpx, fpy, fqx, fqy, -fpx, -fpy, -fqx, -fqy];
+        let t = pts.map(|p| (p.sigma, p.tau));
+        force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
     }
     sums
 }
@@ -409,6 +463,21 @@ mod tests {
         let expected = 10.0 + 2.0 / 3.0 * 5e6 * op;
         assert!((work / expected - 1.0).abs() < 1e-4, "{work} vs {expected}");
         assert!(dmax >= 1.0);
+    }
+
+    #[test]
+    fn pre_peak_fast_path_equals_the_full_law() {
+        let l = law();
+        let k = 7e14;
+        let o = [3e-9, -2e-9, 1.1e-8];
+        let s = [-2e-8, 5e-9, 4e-8];
+        let fast = pre_peak_tractions(&l, k, &o, &s).unwrap();
+        for j in 0..3 {
+            let full = point_law(&l, k, o[j], s[j], 0.0, true);
+            assert!((fast[j].0 - full.sigma).abs() <= 1e-9 * full.sigma.abs());
+            assert!((fast[j].1 - full.tau).abs() <= 1e-9 * full.tau.abs());
+        }
+        assert!(pre_peak_tractions(&l, k, &[2.0 * 5e6 / k * 1.01, 0.0, 0.0], &[0.0; 3]).is_none());
     }
 
     #[test]

@@ -5,6 +5,8 @@
 //! Mesh: a structured 100 × 100-cell rectangle (20,000 triangles, 29,800 joints), granite-like
 //! constants. Intact: a column under a ramped top velocity. Fractured: weak joints and an
 //! expanding velocity field, run until ≥ 30 % of the joints are broken. No contact model yet.
+//! Rates are element-steps per wall second and per CPU second of this process (the build machine
+//! is shared; the CPU rate is what one core delivers).
 
 use std::time::{Duration, Instant};
 
@@ -74,10 +76,31 @@ fn fractured(mesh: &FdemMesh) -> Solver {
     s
 }
 
+/// CPU seconds this process has used (user + system, /proc/self/stat, 10 ms ticks): the machine
+/// this runs on is shared, so wall-clock rates understate what a core delivers.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let tick = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // After the command name: state is field 0, utime 11, stime 12.
+    (tick(11) + tick(12)) / 100.0
+}
+
 struct Row {
     case: &'static str,
     threads: usize,
     median_rate: f64,
+    median_cpu_rate: f64,
     timers: StageTimers,
     broken_fraction: f64,
 }
@@ -95,20 +118,25 @@ fn measure(
     pool.install(|| {
         let mut s = build(mesh);
         let mut rates = Vec::new();
+        let mut cpu_rates = Vec::new();
         let mut timers = StageTimers::default();
         for _ in 0..RUNS {
             s.reset_timers();
-            let t = Instant::now();
+            let (t, cpu) = (Instant::now(), cpu_seconds());
             s.run(STEPS).unwrap();
-            let wall = t.elapsed().as_secs_f64();
-            rates.push(s.n_elements() as f64 * STEPS as f64 / wall);
+            let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
+            let work = s.n_elements() as f64 * STEPS as f64;
+            rates.push(work / wall);
+            cpu_rates.push(work / cpu.max(0.01));
             timers = *s.timers();
         }
         rates.sort_by(f64::total_cmp);
+        cpu_rates.sort_by(f64::total_cmp);
         Row {
             case,
             threads,
             median_rate: rates[RUNS / 2],
+            median_cpu_rate: cpu_rates[RUNS / 2],
             timers,
             broken_fraction: s.broken_joints().len() as f64 / s.mesh().n_cohesive() as f64,
         }
@@ -120,6 +148,11 @@ fn pct(d: Duration, total: Duration) -> f64 {
 }
 
 fn main() {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "load average at start: {}",
+        load.split_whitespace().next().unwrap_or("?")
+    );
     let mesh = FdemMesh::from_triangulation(&structured_rectangle(SIDE, SIDE, CELLS, CELLS));
     println!(
         "mesh: structured {CELLS}×{CELLS} cells, {} triangles, {} cohesive elements, {} nodes; \
@@ -134,11 +167,12 @@ fn main() {
         rows.push(measure("fractured", threads, fractured, &mesh));
     }
     println!(
-        "{:<10} {:>7} {:>8} {:>16} {:>9} | {:>8} {:>9} {:>7} {:>6} {:>9} {:>8}",
+        "{:<10} {:>7} {:>8} {:>13} {:>15} {:>9} | {:>8} {:>9} {:>7} {:>6} {:>9} {:>8}",
         "case",
         "threads",
         "broken",
-        "Melem-steps/s",
+        "M/s (wall)",
+        "M/core-s (cpu)",
         "ms/step",
         "cohesive",
         "triangles",
@@ -151,11 +185,12 @@ fn main() {
         let t = r.timers;
         let total = t.total();
         println!(
-            "{:<10} {:>7} {:>7.1}% {:>16.1} {:>9.3} | {:>7.1}% {:>8.1}% {:>6.1}% {:>5.1}% {:>8.1}% {:>7.1}%",
+            "{:<10} {:>7} {:>7.1}% {:>13.1} {:>15.1} {:>9.3} | {:>7.1}% {:>8.1}% {:>6.1}% {:>5.1}% {:>8.1}% {:>7.1}%",
             r.case,
             r.threads,
             100.0 * r.broken_fraction,
             r.median_rate / 1e6,
+            r.median_cpu_rate / 1e6,
             1e3 * total.as_secs_f64() / STEPS as f64,
             pct(t.cohesive, total),
             pct(t.triangles, total),

@@ -5,7 +5,7 @@
 //! velocity); nodal forces are pushed into the [`Loads`] buffer every step. The solver accounts
 //! the work of both (PHYSICS.md §7.8) and reports each BC's reaction.
 
-use super::Solver;
+use super::{Platen, Solver};
 
 /// A coordinate axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -59,6 +59,9 @@ pub struct Loads {
     pub nodal: Vec<NodalLoad>,
     /// The velocity constraints, in the order of [`Solver::add_velocity_bc`].
     pub bcs: Vec<VelocityBc>,
+    /// The rigid platens, in the order of [`Solver::add_platen`]: hooks set `velocity`; `force`
+    /// holds this step's reaction.
+    pub platens: Vec<Platen>,
 }
 
 /// What a hook asks of the driver after a step.
@@ -72,8 +75,10 @@ pub enum Control {
 
 /// A pluggable stage: default methods do nothing.
 pub trait Hook: Send {
-    /// After internal and contact forces are known, before integration: set BC velocities and
-    /// push nodal loads. `solver` shows the state at the start of the step (positions x^n).
+    /// After internal and contact forces are known, before integration: set BC and platen
+    /// velocities and push nodal loads. `solver` shows the state at the start of the step
+    /// (positions x^n); the BCs and platens themselves (with this step's reactions) are in
+    /// `loads` during this call.
     fn apply_loads(&mut self, _solver: &Solver, _loads: &mut Loads) {}
 
     /// After integration and the monitors: read results, ask to stop.

@@ -7,7 +7,8 @@
 //! 1. **cohesive**: joint tractions, damage and breakage ([`cohesive`]), into per-element buffers;
 //! 2. **triangles**: constant-strain triangle forces ([`triangle`]), written straight into the
 //!    nodes each triangle owns, plus a gather of the joint forces in a fixed order;
-//! 3. **contact**: the optional [`ContactModel`], off until the first joint breaks;
+//! 3. **contact**: [`crate::contact::ContactSystem`] (pairs and rigid [`Platen`]s), run from
+//!    the start when there are platens, otherwise off until the first joint breaks;
 //! 4. **hooks**: [`Hook::apply_loads`] (loads, prescribed velocities), then the solver applies
 //!    them and accounts their work;
 //! 5. **integrate**: central differences v += (f/m)Δt, x += vΔt, with the kinetic energy and
@@ -31,7 +32,6 @@
 
 pub mod analytical;
 pub mod cohesive;
-pub mod contact_stage;
 pub mod energy;
 pub mod hooks;
 pub mod params;
@@ -43,12 +43,13 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use crate::contact::ContactSystem;
 use crate::scene::Scene;
 use crate::summary::{CrackCounts, EnergyBudget, ModeCounts};
 use crate::topology::{BoundaryKind, FdemMesh};
 
+pub use crate::contact::{ContactParams, ContactStep, Platen};
 pub use cohesive::{BrokenJoint, FailureMode};
-pub use contact_stage::{ContactModel, ContactSums};
 pub use energy::EnergyAccumulator;
 pub use hooks::{
     Axis, ConstantLoads, Control, FollowerPressure, Hook, Loads, NodalLoad, VelocityBc,
@@ -202,9 +203,11 @@ pub struct Solver {
     time_s: f64,
     loads: Loads,
     hooks: Vec<Box<dyn Hook>>,
-    contact: Option<Box<dyn ContactModel>>,
+    contact: Option<ContactSystem>,
     contact_active: bool,
-    last_contact: ContactSums,
+    last_contact: ContactStep,
+    /// Each platen's velocity during the previous step (for the half-step work split), m/s.
+    platen_prev_velocity: Vec<[f64; 2]>,
 
     acc: EnergyAccumulator,
     budget: EnergyBudget,
@@ -230,11 +233,17 @@ impl std::fmt::Debug for Solver {
 }
 
 impl Solver {
-    /// A solver for a scene's materials and numerics on its mesh.
+    /// A solver for a scene's materials and numerics on its mesh, with contact on (default
+    /// parameters) when the scene asks for it.
     pub fn from_scene(mesh: &FdemMesh, scene: &Scene) -> Result<Solver, SolverError> {
         let params = SolverParams::from_scene(scene);
         let materials = Materials::from_scene(scene, params.mass_scaling);
-        Solver::new(mesh, &materials, params)
+        let contact = params.contact;
+        let mut solver = Solver::new(mesh, &materials, params)?;
+        if contact {
+            solver.enable_contact(solver.default_contact_params());
+        }
+        Ok(solver)
     }
 
     /// A solver at rest in the mesh's initial configuration.
@@ -364,7 +373,8 @@ impl Solver {
             hooks: Vec::new(),
             contact: None,
             contact_active: false,
-            last_contact: ContactSums::default(),
+            last_contact: ContactStep::default(),
+            platen_prev_velocity: Vec::new(),
             acc: EnergyAccumulator::default(),
             budget: EnergyBudget::default(),
             budget_step: 0,
@@ -505,11 +515,50 @@ impl Solver {
         self.loads.bcs.len() - 1
     }
 
-    /// Install a contact model (PHYSICS.md §5). It runs once the first joint breaks, or from the
-    /// start if it says it is [`ContactModel::always_active`].
-    pub fn set_contact_model(&mut self, model: Box<dyn ContactModel>) {
-        self.contact_active = model.always_active() || !self.broken.is_empty();
-        self.contact = Some(model);
+    /// Contact parameters matching this solver: p_n = the joint penalty p, p_t/p_n = 0.1,
+    /// μ = [`SolverParams::contact_friction`], Verlet skin 0.1 × the mean joint length.
+    pub fn default_contact_params(&self) -> ContactParams {
+        let n = self.coh.len().max(1) as f64;
+        let mean_h = if self.coh.is_empty() {
+            (2.0 * self.tri[0].volume / self.params.thickness_m).sqrt()
+        } else {
+            self.coh.iter().map(|c| c.ht).sum::<f64>() / self.params.thickness_m / n
+        };
+        ContactParams {
+            penalty_pa: self.penalty_pa,
+            tangential_ratio: 0.1,
+            friction: self.params.contact_friction,
+            skin_m: 0.1 * mean_h,
+        }
+    }
+
+    /// Switch contact on (PHYSICS.md §5) with these parameters. Joints broken so far become
+    /// candidates; the search runs once a joint has broken, or at once if there are platens.
+    /// Contact forces are per metre of thickness: use it with `thickness_m` = 1.
+    pub fn enable_contact(&mut self, params: ContactParams) {
+        let mut system = ContactSystem::new(&self.mesh, params);
+        for b in &self.broken {
+            system.activate_broken(&self.mesh, b.cohesive as usize);
+        }
+        self.contact_active = !self.broken.is_empty();
+        self.contact = Some(system);
+    }
+
+    /// Add a rigid platen (contact is switched on with [`Solver::default_contact_params`] if it
+    /// is not yet); returns its index. Hooks set its velocity through [`Loads::platens`]; the
+    /// solver moves it and accounts its work.
+    pub fn add_platen(&mut self, platen: Platen) -> usize {
+        if self.contact.is_none() {
+            self.enable_contact(self.default_contact_params());
+        }
+        self.loads.platens.push(platen);
+        self.platen_prev_velocity.push(platen.velocity);
+        self.loads.platens.len() - 1
+    }
+
+    /// A platen, with the reaction on it from the last step's contact (N per m).
+    pub fn platen(&self, index: usize) -> &Platen {
+        &self.loads.platens[index]
     }
 
     /// Positions (m) for setting an initial state; call before the first step.
@@ -560,7 +609,7 @@ impl Solver {
             return Err(self.non_finite("kinetic or strain energy"));
         }
         let ext_a = ext_a + half_dt * sums.gravity_a;
-        let ext_b = ext_b + half_dt * sums.gravity_b + contact.boundary_work_j;
+        let ext_b = ext_b + half_dt * sums.gravity_b;
         let (damp_a, damp_b) = (half_dt * sums.damping_a, half_dt * sums.damping_b);
         self.acc.fracture_j += joints.dissipated;
         self.acc.friction_j += contact.friction_dissipated_j;
@@ -679,13 +728,11 @@ impl Solver {
         self.scratch_tri.iter().sum()
     }
 
-    /// The contact model, once active.
-    fn contact_stage(&mut self) -> ContactSums {
-        match (
-            &mut self.contact,
-            self.contact_active && self.params.contact,
-        ) {
-            (Some(model), true) => model.compute(
+    /// The contact system: always with platens, otherwise once a joint has broken.
+    fn contact_stage(&mut self) -> ContactStep {
+        let run = self.params.contact && (self.contact_active || !self.loads.platens.is_empty());
+        match (&mut self.contact, run) {
+            (Some(system), true) => system.compute(
                 &self.x,
                 &self.y,
                 &self.vx,
@@ -693,8 +740,9 @@ impl Solver {
                 self.time_step.dt_s,
                 &mut self.fx,
                 &mut self.fy,
+                &mut self.loads.platens,
             ),
-            _ => ContactSums::default(),
+            _ => ContactStep::default(),
         }
     }
 
@@ -745,6 +793,15 @@ impl Solver {
             );
             wa += l.fx * v0x + l.fy * v0y;
             wb += l.fx * v1x + l.fy * v1y;
+        }
+        // Platens: the specimen feels −force; they move with the velocity the hooks set.
+        for (pl, prev) in loads.platens.iter_mut().zip(&mut self.platen_prev_velocity) {
+            let f = [-pl.force[0], -pl.force[1]];
+            wa += f[0] * prev[0] + f[1] * prev[1];
+            wb += f[0] * pl.velocity[0] + f[1] * pl.velocity[1];
+            pl.point[0] += dt * pl.velocity[0];
+            pl.point[1] += dt * pl.velocity[1];
+            *prev = pl.velocity;
         }
         self.loads = loads;
         (0.5 * dt * wa, 0.5 * dt * wb)
@@ -810,8 +867,8 @@ impl Solver {
                 time_s: self.time_s,
                 step: self.step,
             });
-            if let Some(model) = &mut self.contact {
-                model.activate_broken(&self.mesh, c);
+            if let Some(system) = &mut self.contact {
+                system.activate_broken(&self.mesh, c);
             }
         }
         if self.contact.is_some() {
@@ -950,8 +1007,8 @@ impl Solver {
         self.acc.initial_j
     }
 
-    /// Contact sums of the last step.
-    pub fn last_contact(&self) -> ContactSums {
+    /// What the contact stage did in the last step.
+    pub fn last_contact(&self) -> ContactStep {
         self.last_contact
     }
 

@@ -21,6 +21,9 @@ pub struct SolverParams {
     pub fracture: bool,
     /// Contact between broken pieces and platens (default true; inert without a contact model).
     pub contact: bool,
+    /// Coulomb friction μ between broken pieces in contact, – (default 0.5; from a scene: tan φ
+    /// of the homophase grain-boundary law).
+    pub contact_friction: f64,
     /// Out-of-plane thickness t, m (default 1).
     pub thickness_m: f64,
     /// Body-force acceleration (gravity), m/s² (default 0).
@@ -42,6 +45,7 @@ impl Default for SolverParams {
             mass_scaling: 1.0,
             fracture: true,
             contact: true,
+            contact_friction: 0.5,
             thickness_m: 1.0,
             gravity_m_s2: [0.0, 0.0],
             energy_interval: 100,
@@ -62,6 +66,12 @@ impl SolverParams {
             mass_scaling: n.mass_scaling,
             fracture: n.fracture && scene.test.kind != crate::scene::TestKind::Elastic,
             contact: n.contact,
+            contact_friction: scene
+                .boundaries
+                .homophase
+                .friction_angle_deg
+                .to_radians()
+                .tan(),
             ..Self::default()
         }
     }

@@ -515,8 +515,15 @@ impl Solver {
         self.loads.bcs.len() - 1
     }
 
-    /// Contact parameters matching this solver: p_n = the joint penalty p, p_t/p_n = 0.1,
+    /// Contact parameters matching this solver: p_n = p/6, p_t/p_n = 0.1,
     /// μ = [`SolverParams::contact_friction`], Verlet skin 0.1 × the mean joint length.
+    ///
+    /// Why p/6: Munjiza's symmetric potential pushes two faces that overlap by δ apart with
+    /// 6·p_n·δ·h/a (h the edge, a the altitude; φ = 3δ/a from each side), while the joint in
+    /// compression pushed with p·δ. With p_n = p/6 a joint that breaks while closed hands over
+    /// to contact without a jump in force or energy (PHYSICS.md §4, "known energy pump"); with
+    /// p_n = p the handover injects five times the joint's compression energy. A platen then
+    /// sinks by 6σℓ/p (≈ 4·10⁻⁷ m at 200 MPa, ℓ = 0.5 mm, p = 1.4 TPa).
     pub fn default_contact_params(&self) -> ContactParams {
         let n = self.coh.len().max(1) as f64;
         let mean_h = if self.coh.is_empty() {
@@ -525,7 +532,7 @@ impl Solver {
             self.coh.iter().map(|c| c.ht).sum::<f64>() / self.params.thickness_m / n
         };
         ContactParams {
-            penalty_pa: self.penalty_pa,
+            penalty_pa: self.penalty_pa / 6.0,
             tangential_ratio: 0.1,
             friction: self.params.contact_friction,
             skin_m: 0.1 * mean_h,
@@ -542,6 +549,15 @@ impl Solver {
         }
         self.contact_active = !self.broken.is_empty();
         self.contact = Some(system);
+    }
+
+    /// Run the contact stage from now on even while every joint is intact (a mesh of separate
+    /// bodies). Switches contact on with the default parameters if needed.
+    pub fn activate_contact_now(&mut self) {
+        if self.contact.is_none() {
+            self.enable_contact(self.default_contact_params());
+        }
+        self.contact_active = true;
     }
 
     /// Add a rigid platen (contact is switched on with [`Solver::default_contact_params`] if it

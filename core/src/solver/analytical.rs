@@ -69,6 +69,16 @@ pub fn brazilian_horizontal_sxx(p: f64, d: f64, t: f64, x: f64) -> f64 {
     2.0 * p / (PI * d * t) * r * r
 }
 
+/// σxx (Pa) anywhere in the disc under two opposite point loads at (0, ±D/2), by superposing
+/// the two Flamant solutions and the uniform tension that frees the rim (Frocht):
+/// σxx = −(2P/πt)·[x²(R−y)/r₁⁴ + x²(R+y)/r₂⁴ − 1/D], r₁,₂² = x² + (R ∓ y)².
+pub fn brazilian_sxx(p: f64, d: f64, t: f64, x: f64, y: f64) -> f64 {
+    let r = d / 2.0;
+    let r1 = x * x + (r - y) * (r - y);
+    let r2 = x * x + (r + y) * (r + y);
+    -2.0 * p / (PI * t) * (x * x * (r - y) / (r1 * r1) + x * x * (r + y) / (r2 * r2) - 1.0 / d)
+}
+
 /// Peak shear strength of a joint under normal compression σ_n < 0: c − σ_n tan φ, Pa.
 pub fn joint_shear_strength(cohesion: f64, sigma_n: f64, tan_phi: f64) -> f64 {
     cohesion - sigma_n.min(0.0) * tan_phi
@@ -111,5 +121,9 @@ mod tests {
         assert!((brazilian_horizontal_sxx(1e6, 0.05, 1.0, 0.0) - sxx).abs() < 1e-6);
         assert!((syy + 3.0 * sxx).abs() < 1e-6);
         assert!(brazilian_horizontal_sxx(1e6, 0.05, 1.0, 0.025).abs() < 1e-9);
+        for x in [0.0, 0.004, 0.011, 0.02] {
+            let a = brazilian_horizontal_sxx(1e6, 0.05, 1.0, x);
+            assert!((brazilian_sxx(1e6, 0.05, 1.0, x, 0.0) - a).abs() < 1e-9 * sxx);
+        }
     }
 }

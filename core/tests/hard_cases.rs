@@ -144,20 +144,20 @@ fn sliver_below_5_degrees_is_stable_at_the_computed_step() {
     assert!(s.dt_s() < 0.8 * regular.dt_s());
 }
 
-/// Undamped free vibration of an irregular jointed mesh from a fixed random velocity field,
-/// at `factor` × the critical step.
-fn free_vibration(factor: f64, steps: u64) -> Result<Solver, SolverError> {
+/// Free vibration of an irregular jointed mesh from a fixed random velocity field, at `factor`
+/// × the critical step (the damped one when `damping` > 0).
+fn free_vibration(factor: f64, damping: f64, steps: u64) -> Result<Solver, SolverError> {
     let mesh = FdemMesh::from_triangulation(&jittered_rectangle(0.01, 0.01, 4, 4, 0.2, 11));
     let materials = Materials::single(rock(70e9), joint(10e6));
     let base = SolverParams {
-        damping_factor: 0.0,
+        damping_factor: damping,
         fracture: false,
         energy_interval: 10,
         ..SolverParams::default()
     };
     let probe = Solver::new(&mesh, &materials, base.clone())?;
     let params = SolverParams {
-        time_step_override_s: Some(factor * probe.time_step().undamped_critical_s),
+        time_step_override_s: Some(factor * probe.time_step().critical_s),
         ..base
     };
     let mut s = Solver::new(&mesh, &materials, params)?;
@@ -174,10 +174,29 @@ fn free_vibration(factor: f64, steps: u64) -> Result<Solver, SolverError> {
 
 #[test]
 fn stability_contract_0_9_critical_bounded_1_1_critical_reported() {
-    let stable = free_vibration(0.9, 20_000).unwrap();
+    let stable = free_vibration(0.9, 0.0, 20_000).unwrap();
     let e = stable.energy();
     assert!(e.balance_error < 1e-3, "{e:?}");
-    match free_vibration(1.1, 20_000) {
+    assert_unstable(free_vibration(1.1, 0.0, 20_000));
+}
+
+#[test]
+fn damped_stability_contract_uses_the_damped_critical_step() {
+    // With viscosity the critical step is (2/ω)(√(1+ξ²) − ξ): 0.9 of it is stable, 1.1 is not
+    // (and the undamped step would be far too large).
+    let stable = free_vibration(0.9, 1.0, 20_000).unwrap();
+    let ts = stable.time_step();
+    assert!(ts.critical_s < 0.6 * ts.undamped_critical_s, "{ts:?}");
+    assert!(
+        stable.energy().balance_error < 0.01,
+        "{:?}",
+        stable.energy()
+    );
+    assert_unstable(free_vibration(1.1, 1.0, 20_000));
+}
+
+fn assert_unstable(run: Result<Solver, SolverError>) {
+    match run {
         Err(err @ (SolverError::EnergyGrowth { .. } | SolverError::NonFinite { .. })) => {
             let msg = err.to_string();
             assert!(

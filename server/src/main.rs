@@ -1,6 +1,50 @@
-//! `grainfrac-server`: the sweep API and dashboard (see the README).
+//! `grainfrac-server`: the sweep API (see the README). Parses flags, sets up logging, binds the
+//! socket and runs [`grainfrac_server::serve`] until SIGINT or SIGTERM.
 
-fn main() {
-    eprintln!("grainfrac-server: not built yet");
-    std::process::exit(1);
+use clap::Parser;
+use grainfrac_server::Config;
+
+#[tokio::main]
+async fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,sqlx=warn,tower_http=info".into()),
+        )
+        .init();
+    let config = Config::parse();
+    let listener = match tokio::net::TcpListener::bind(config.listen).await {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("grainfrac-server: cannot listen on {}: {e}", config.listen);
+            std::process::exit(2);
+        }
+    };
+    if let Err(e) = grainfrac_server::serve(config, listener, shutdown_signal()).await {
+        eprintln!("grainfrac-server: {e}");
+        std::process::exit(2);
+    }
+}
+
+/// Resolves on SIGINT (Ctrl-C) or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+    tracing::info!("shutdown signal received; finishing in-flight requests");
 }

@@ -1,0 +1,398 @@
+//! The job queue: one small SQL statement per operation, run by the caller inside a
+//! `BEGIN IMMEDIATE` transaction on the writer connection.
+//!
+//! Every operation takes `now` (epoch milliseconds) as a parameter, so tests drive a
+//! controllable clock instead of sleeping. A lease is valid while the job is `running`, its
+//! `lease_token` matches and `lease_expires_at > now`; anything else is refused without a change
+//! (fencing). Attempts are 1-based: a job is claimed at its current attempt, and a retry (lease
+//! expiry or retryable failure) returns it to the queue at attempt + 1 until `max_attempts`.
+
+use grainfrac_core::summary::Summary;
+use grainfrac_core::wire::JobState;
+use sqlx::{Row, SqliteConnection};
+
+/// Queue timing knobs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QueueConfig {
+    /// Lease length granted by a claim or heartbeat, ms.
+    pub lease_ms: i64,
+    /// Backoff before an expired job may be claimed again: base · 2^(attempt − 1), ms.
+    pub backoff_base_ms: i64,
+    /// Upper bound of that backoff, ms.
+    pub backoff_max_ms: i64,
+}
+
+impl Default for QueueConfig {
+    fn default() -> Self {
+        QueueConfig {
+            lease_ms: 60_000,
+            backoff_base_ms: 1_000,
+            backoff_max_ms: 300_000,
+        }
+    }
+}
+
+/// A granted lease.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lease {
+    /// Job id.
+    pub job: i64,
+    /// Sweep id.
+    pub sweep: i64,
+    /// Attempt number of this lease.
+    pub attempt: u32,
+    /// Fencing token.
+    pub lease_token: String,
+    /// End of the lease, epoch ms.
+    pub lease_expires_at: i64,
+    /// The complete scene, with `seed` and `realization` set.
+    pub scene: serde_json::Value,
+}
+
+/// Why an operation on a lease was refused (nothing was changed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// No such job.
+    NotFound,
+    /// The token does not hold the job (expired, re-leased, finished by another lease).
+    LeaseLost,
+    /// The sweep was cancelled while this lease ran.
+    Cancelled,
+}
+
+/// A fresh unguessable lease token (128 random bits, hex).
+pub fn new_token() -> String {
+    use rand::RngExt;
+    format!("{:032x}", rand::rng().random::<u128>())
+}
+
+/// Lease the highest-priority, oldest claimable job to `worker`, or `None` when nothing is
+/// claimable (empty queue, or every queued job is in its backoff).
+pub async fn claim(
+    conn: &mut SqliteConnection,
+    cfg: &QueueConfig,
+    worker: &str,
+    token: &str,
+    now: i64,
+) -> Result<Option<Lease>, sqlx::Error> {
+    sqlx::query(
+        "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, 0)
+         ON CONFLICT (name) DO UPDATE SET last_seen = excluded.last_seen",
+    )
+    .bind(worker)
+    .bind(now)
+    .execute(&mut *conn)
+    .await?;
+    let expires = now + cfg.lease_ms;
+    let row = sqlx::query(
+        "UPDATE jobs SET state = 'running', lease_token = ?1, lease_expires_at = ?2, worker = ?3,
+                started_at = ?4, updated_at = ?4, progress = 0
+         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before <= ?4
+                     ORDER BY priority DESC, id LIMIT 1)
+         RETURNING id, sweep_id, point_id, realization, attempt",
+    )
+    .bind(token)
+    .bind(expires)
+    .bind(worker)
+    .bind(now)
+    .fetch_optional(&mut *conn)
+    .await?;
+    let Some(row) = row else {
+        return Ok(None);
+    };
+    let job: i64 = row.get("id");
+    let point: i64 = row.get("point_id");
+    let realization: i64 = row.get("realization");
+    let (scene_text, seed): (String, i64) = sqlx::query_as(
+        "SELECT p.scene, s.seed FROM points p JOIN sweeps s ON s.id = p.sweep_id WHERE p.id = ?1",
+    )
+    .bind(point)
+    .fetch_one(&mut *conn)
+    .await?;
+    sqlx::query("UPDATE workers SET claims = claims + 1 WHERE name = ?1")
+        .bind(worker)
+        .execute(&mut *conn)
+        .await?;
+    let mut scene: serde_json::Value = serde_json::from_str(&scene_text)
+        .map_err(|e| sqlx::Error::Decode(format!("point {point} scene: {e}").into()))?;
+    scene["seed"] = serde_json::Value::from(seed as u64);
+    scene["realization"] = serde_json::Value::from(realization);
+    Ok(Some(Lease {
+        job,
+        sweep: row.get("sweep_id"),
+        attempt: row.get::<i64, _>("attempt") as u32,
+        lease_token: token.to_string(),
+        lease_expires_at: expires,
+        scene,
+    }))
+}
+
+/// Why a fenced statement touched no row: look at the job as it is.
+async fn refusal(
+    conn: &mut SqliteConnection,
+    job: i64,
+    token: &str,
+) -> Result<Refusal, sqlx::Error> {
+    let row: Option<(String, Option<String>)> =
+        sqlx::query_as("SELECT state, lease_token FROM jobs WHERE id = ?1")
+            .bind(job)
+            .fetch_optional(&mut *conn)
+            .await?;
+    Ok(match row {
+        None => Refusal::NotFound,
+        Some((state, held)) if state == "cancelled" && held.as_deref() == Some(token) => {
+            Refusal::Cancelled
+        }
+        Some(_) => Refusal::LeaseLost,
+    })
+}
+
+/// Extend a valid lease to `now + lease` and record progress; the new expiry on success.
+pub async fn heartbeat(
+    conn: &mut SqliteConnection,
+    cfg: &QueueConfig,
+    job: i64,
+    token: &str,
+    progress: Option<f64>,
+    now: i64,
+) -> Result<Result<i64, Refusal>, sqlx::Error> {
+    let expires = now + cfg.lease_ms;
+    let done = sqlx::query(
+        "UPDATE jobs SET lease_expires_at = ?1, progress = COALESCE(?2, progress), updated_at = ?3
+         WHERE id = ?4 AND state = 'running' AND lease_token = ?5 AND lease_expires_at > ?3",
+    )
+    .bind(expires)
+    .bind(progress.map(|p| p.clamp(0.0, 1.0)))
+    .bind(now)
+    .bind(job)
+    .bind(token)
+    .execute(&mut *conn)
+    .await?;
+    if done.rows_affected() == 1 {
+        Ok(Ok(expires))
+    } else {
+        Ok(Err(refusal(conn, job, token).await?))
+    }
+}
+
+/// What a result post did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Completed {
+    /// Stored; the job's sweep.
+    Stored(i64),
+    /// This same lease had already stored its result (a retried post): nothing new.
+    Repeat,
+}
+
+/// Store the result of a valid lease and mark the job succeeded.
+pub async fn complete(
+    conn: &mut SqliteConnection,
+    job: i64,
+    token: &str,
+    summary: &Summary,
+    summary_json: &str,
+    curve: Option<&str>,
+    now: i64,
+) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    let row = sqlx::query(
+        "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, updated_at = ?1,
+                lease_expires_at = NULL
+         WHERE id = ?2 AND state = 'running' AND lease_token = ?3 AND lease_expires_at > ?1
+         RETURNING sweep_id, point_id, realization, attempt, worker",
+    )
+    .bind(now)
+    .bind(job)
+    .bind(token)
+    .fetch_optional(&mut *conn)
+    .await?;
+    let Some(row) = row else {
+        let held: Option<(String, Option<String>)> =
+            sqlx::query_as("SELECT state, lease_token FROM jobs WHERE id = ?1")
+                .bind(job)
+                .fetch_optional(&mut *conn)
+                .await?;
+        return Ok(match held {
+            Some((state, Some(t))) if state == "succeeded" && t == token => Ok(Completed::Repeat),
+            _ => Err(refusal(conn, job, token).await?),
+        });
+    };
+    let sweep: i64 = row.get("sweep_id");
+    let c = &summary.cracks;
+    let result_id: i64 = sqlx::query_scalar(
+        "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
+             peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
+             crack_initiation_mpa, crack_damage_mpa,
+             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+             homophase_mode_i, homophase_mode_ii, homophase_mixed,
+             interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
+             grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
+             energy_balance_error, stopped_because, created_at)
+         VALUES (?1, ?2, ?3, (SELECT seed FROM sweeps WHERE id = ?2), ?4, ?5, ?6,
+             ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22,
+             ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31)
+         RETURNING id",
+    )
+    .bind(job)
+    .bind(sweep)
+    .bind(row.get::<i64, _>("point_id"))
+    .bind(row.get::<i64, _>("realization"))
+    .bind(row.get::<i64, _>("attempt"))
+    .bind(row.get::<Option<String>, _>("worker"))
+    .bind(summary.peak_stress_mpa)
+    .bind(summary.youngs_modulus_gpa)
+    .bind(summary.poisson_ratio)
+    .bind(summary.strain_at_peak)
+    .bind(summary.crack_initiation_mpa)
+    .bind(summary.crack_damage_mpa)
+    .bind(c.intraphase.mode_i as i64)
+    .bind(c.intraphase.mode_ii as i64)
+    .bind(c.intraphase.mixed as i64)
+    .bind(c.homophase.mode_i as i64)
+    .bind(c.homophase.mode_ii as i64)
+    .bind(c.homophase.mixed as i64)
+    .bind(c.interphase.mode_i as i64)
+    .bind(c.interphase.mode_ii as i64)
+    .bind(c.interphase.mixed as i64)
+    .bind(c.total as i64)
+    .bind(summary.grains as i64)
+    .bind(summary.triangles as i64)
+    .bind(summary.cohesive_elements as i64)
+    .bind(summary.steps as i64)
+    .bind(summary.wall_s)
+    .bind(summary.element_steps_per_s)
+    .bind(summary.energy.balance_error)
+    .bind(&summary.stopped_because)
+    .bind(now)
+    .fetch_one(&mut *conn)
+    .await?;
+    sqlx::query("INSERT INTO result_documents (result_id, summary, curve) VALUES (?1, ?2, ?3)")
+        .bind(result_id)
+        .bind(summary_json)
+        .bind(curve)
+        .execute(&mut *conn)
+        .await?;
+    Ok(Ok(Completed::Stored(sweep)))
+}
+
+/// The (seed, realization) a job's summary must carry.
+pub async fn job_identity(
+    conn: &mut SqliteConnection,
+    job: i64,
+) -> Result<Option<(u64, u64)>, sqlx::Error> {
+    let row: Option<(i64, i64)> = sqlx::query_as(
+        "SELECT s.seed, j.realization FROM jobs j JOIN sweeps s ON s.id = j.sweep_id
+         WHERE j.id = ?1",
+    )
+    .bind(job)
+    .fetch_optional(&mut *conn)
+    .await?;
+    Ok(row.map(|(s, r)| (s as u64, r as u64)))
+}
+
+/// A worker gives up on its lease. Retryable failures go back to the queue at once with
+/// attempt + 1 unless the job is at `max_attempts`; the rest become `failed`. Either way
+/// `message` becomes the job's last error.
+pub async fn fail(
+    conn: &mut SqliteConnection,
+    job: i64,
+    token: &str,
+    message: &str,
+    retryable: bool,
+    now: i64,
+) -> Result<Result<(JobState, u32), Refusal>, sqlx::Error> {
+    let row: Option<(String, i64)> = sqlx::query_as(
+        "UPDATE jobs SET
+             state = CASE WHEN ?1 AND attempt < max_attempts THEN 'queued' ELSE 'failed' END,
+             attempt = CASE WHEN ?1 AND attempt < max_attempts THEN attempt + 1 ELSE attempt END,
+             finished_at = CASE WHEN ?1 AND attempt < max_attempts THEN NULL ELSE ?2 END,
+             not_before = ?2, last_error = ?3, lease_token = NULL, lease_expires_at = NULL,
+             updated_at = ?2
+         WHERE id = ?4 AND state = 'running' AND lease_token = ?5 AND lease_expires_at > ?2
+         RETURNING state, attempt",
+    )
+    .bind(retryable)
+    .bind(now)
+    .bind(message)
+    .bind(job)
+    .bind(token)
+    .fetch_optional(&mut *conn)
+    .await?;
+    match row {
+        Some((state, attempt)) => Ok(Ok((
+            JobState::parse(&state).unwrap_or(JobState::Failed),
+            attempt as u32,
+        ))),
+        None => Ok(Err(refusal(conn, job, token).await?)),
+    }
+}
+
+/// Outcome of one reaper pass.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Reaped {
+    /// Expired leases returned to the queue.
+    pub requeued: u64,
+    /// Expired leases that were the job's last attempt.
+    pub failed: u64,
+}
+
+/// Return every lease expired at `now` to the queue with attempt + 1 and an exponential
+/// backoff, or mark the job failed when it was on its last attempt.
+pub async fn reap(
+    conn: &mut SqliteConnection,
+    cfg: &QueueConfig,
+    now: i64,
+) -> Result<Reaped, sqlx::Error> {
+    let states: Vec<(String,)> = sqlx::query_as(
+        "UPDATE jobs SET
+             state = CASE WHEN attempt < max_attempts THEN 'queued' ELSE 'failed' END,
+             not_before = ?1 + MIN(?2, ?3 << MIN(attempt - 1, 30)),
+             finished_at = CASE WHEN attempt < max_attempts THEN NULL ELSE ?1 END,
+             last_error = 'lease expired on attempt ' || attempt || ' (worker '
+                          || COALESCE(worker, '?') || ')',
+             attempt = CASE WHEN attempt < max_attempts THEN attempt + 1 ELSE attempt END,
+             lease_token = NULL, lease_expires_at = NULL, updated_at = ?1
+         WHERE state = 'running' AND lease_expires_at <= ?1
+         RETURNING state",
+    )
+    .bind(now)
+    .bind(cfg.backoff_max_ms)
+    .bind(cfg.backoff_base_ms)
+    .fetch_all(&mut *conn)
+    .await?;
+    let failed = states.iter().filter(|(s,)| s == "failed").count() as u64;
+    Ok(Reaped {
+        requeued: states.len() as u64 - failed,
+        failed,
+    })
+}
+
+/// Cancel a sweep: queued and running jobs become `cancelled` (running ones learn it at their
+/// next heartbeat, which gets 409). `None` when the sweep does not exist; else the number of
+/// jobs cancelled now.
+pub async fn cancel_sweep(
+    conn: &mut SqliteConnection,
+    sweep: i64,
+    now: i64,
+) -> Result<Option<u64>, sqlx::Error> {
+    let found = sqlx::query(
+        "UPDATE sweeps SET cancelled_at = COALESCE(cancelled_at, ?1), updated_at = ?1
+         WHERE id = ?2",
+    )
+    .bind(now)
+    .bind(sweep)
+    .execute(&mut *conn)
+    .await?;
+    if found.rows_affected() == 0 {
+        return Ok(None);
+    }
+    let done = sqlx::query(
+        "UPDATE jobs SET state = 'cancelled', finished_at = ?1, updated_at = ?1,
+                lease_expires_at = NULL
+         WHERE sweep_id = ?2 AND state IN ('queued', 'running')",
+    )
+    .bind(now)
+    .bind(sweep)
+    .execute(&mut *conn)
+    .await?;
+    Ok(Some(done.rows_affected()))
+}

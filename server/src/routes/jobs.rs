@@ -1,0 +1,235 @@
+//! Worker endpoints: claim, heartbeat, result, fail (`/api/v1/jobs`).
+
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::routing::post;
+use axum::{Json, Router};
+use grainfrac_core::wire::{
+    ClaimRequest, ClaimResponse, FailRequest, FailResponse, HeartbeatRequest, HeartbeatResponse,
+    ResultRequest, ResultResponse,
+};
+
+use crate::AppState;
+use crate::db::{now_ms, rfc3339};
+use crate::error::{AppError, AppResult};
+use crate::extract::ApiJson;
+use crate::queue::{self, Completed, Refusal};
+
+/// The worker routes.
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/jobs/claim", post(claim))
+        .route("/jobs/{job}/heartbeat", post(heartbeat))
+        .route("/jobs/{job}/result", post(result))
+        .route("/jobs/{job}/fail", post(fail))
+}
+
+fn refused(job: i64, r: Refusal) -> AppError {
+    match r {
+        Refusal::NotFound => AppError::NotFound(format!("job {job} does not exist")),
+        Refusal::LeaseLost => AppError::Conflict {
+            code: "lease_lost",
+            message: format!(
+                "job {job}: this lease is no longer valid (expired, or the job was leased again); \
+                 drop the work"
+            ),
+        },
+        Refusal::Cancelled => AppError::Conflict {
+            code: "sweep_cancelled",
+            message: format!("job {job}: its sweep was cancelled; stop the work"),
+        },
+    }
+}
+
+fn lease_s(state: &AppState) -> f64 {
+    state.queue.lease_ms as f64 / 1000.0
+}
+
+/// Lease the next job, or 204 when there is nothing to do.
+#[utoipa::path(post, path = "/api/v1/jobs/claim", tag = "workers",
+    request_body(content = serde_json::Value, description = "ClaimRequest {worker}"),
+    responses((status = 200, description = "ClaimResponse: a lease"), (status = 204, description = "nothing to do"),
+              (status = 401, description = "missing or wrong worker token")))]
+#[tracing::instrument(name = "claim", skip_all, fields(worker = %req.worker, job, sweep))]
+pub async fn claim(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<ClaimRequest>,
+) -> AppResult<Response> {
+    if req.worker.trim().is_empty() || req.worker.len() > 200 {
+        return Err(AppError::invalid(
+            "invalid_field",
+            "worker",
+            "give a worker name of 1 to 200 characters",
+        ));
+    }
+    let token = queue::new_token();
+    let now = now_ms();
+    let mut tx = state.db.begin_write().await?;
+    let lease = queue::claim(&mut tx, &state.queue, &req.worker, &token, now).await?;
+    tx.commit().await?;
+    let Some(lease) = lease else {
+        return Ok(StatusCode::NO_CONTENT.into_response());
+    };
+    state
+        .metrics
+        .claims
+        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let span = tracing::Span::current();
+    span.record("job", lease.job);
+    span.record("sweep", lease.sweep);
+    tracing::debug!(attempt = lease.attempt, "leased");
+    Ok(Json(ClaimResponse {
+        job: lease.job,
+        sweep: lease.sweep,
+        attempt: lease.attempt,
+        lease_token: lease.lease_token,
+        lease_expires_at: rfc3339(lease.lease_expires_at),
+        lease_s: lease_s(&state),
+        scene: lease.scene,
+    })
+    .into_response())
+}
+
+/// Extend a lease; 409 when it is lost or the sweep was cancelled.
+#[utoipa::path(post, path = "/api/v1/jobs/{job}/heartbeat", tag = "workers",
+    params(("job" = i64, Path, description = "job id")),
+    request_body(content = serde_json::Value, description = "HeartbeatRequest {lease_token, progress}"),
+    responses((status = 200, description = "HeartbeatResponse"), (status = 409, description = "lease lost or sweep cancelled"),
+              (status = 404, description = "no such job")))]
+#[tracing::instrument(name = "heartbeat", skip_all, fields(job))]
+pub async fn heartbeat(
+    State(state): State<AppState>,
+    Path(job): Path<i64>,
+    ApiJson(req): ApiJson<HeartbeatRequest>,
+) -> AppResult<Json<HeartbeatResponse>> {
+    tracing::Span::current().record("job", job);
+    if let Some(p) = req.progress
+        && !p.is_finite()
+    {
+        return Err(AppError::invalid(
+            "invalid_field",
+            "progress",
+            "must be a number in [0, 1]",
+        ));
+    }
+    let mut tx = state.db.begin_write().await?;
+    let r = queue::heartbeat(
+        &mut tx,
+        &state.queue,
+        job,
+        &req.lease_token,
+        req.progress,
+        now_ms(),
+    )
+    .await?;
+    tx.commit().await?;
+    let expires = r.map_err(|e| refused(job, e))?;
+    Ok(Json(HeartbeatResponse {
+        lease_expires_at: rfc3339(expires),
+        lease_s: lease_s(&state),
+    }))
+}
+
+/// Store a result. A repeat by the same lease is 200 with `stored: false`; a stale lease is
+/// 409 and changes nothing.
+#[utoipa::path(post, path = "/api/v1/jobs/{job}/result", tag = "workers",
+    params(("job" = i64, Path, description = "job id")),
+    request_body(content = serde_json::Value, description = "ResultRequest {lease_token, summary, curve}"),
+    responses((status = 200, description = "ResultResponse {stored}"), (status = 409, description = "lease lost or sweep cancelled"),
+              (status = 422, description = "summary does not belong to this job")))]
+#[tracing::instrument(name = "result", skip_all, fields(job))]
+pub async fn result(
+    State(state): State<AppState>,
+    Path(job): Path<i64>,
+    ApiJson(req): ApiJson<ResultRequest>,
+) -> AppResult<Json<ResultResponse>> {
+    tracing::Span::current().record("job", job);
+    let s = &req.summary;
+    for (name, v) in [
+        ("summary.peak_stress_mpa", s.peak_stress_mpa),
+        ("summary.youngs_modulus_gpa", s.youngs_modulus_gpa),
+        ("summary.poisson_ratio", s.poisson_ratio),
+        ("summary.strain_at_peak", s.strain_at_peak),
+        ("summary.wall_s", s.wall_s),
+    ] {
+        if !v.is_finite() {
+            return Err(AppError::invalid(
+                "invalid_field",
+                name,
+                "must be a finite number",
+            ));
+        }
+    }
+    let summary_json = serde_json::to_string(&req.summary)
+        .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
+    let now = now_ms();
+    let mut tx = state.db.begin_write().await?;
+    match queue::job_identity(&mut tx, job).await? {
+        None => return Err(refused(job, Refusal::NotFound)),
+        Some((seed, realization)) => {
+            if s.seed != seed || s.realization != realization {
+                return Err(AppError::invalid(
+                    "wrong_result",
+                    "summary.realization",
+                    format!(
+                        "job {job} is seed {seed}, realization {realization}; the summary is seed {}, realization {}",
+                        s.seed, s.realization
+                    ),
+                ));
+            }
+        }
+    }
+    let r = queue::complete(
+        &mut tx,
+        job,
+        &req.lease_token,
+        s,
+        &summary_json,
+        req.curve.as_deref(),
+        now,
+    )
+    .await?;
+    tx.commit().await?;
+    let stored = match r.map_err(|e| refused(job, e))? {
+        Completed::Stored(sweep) => {
+            state.bump_generation(sweep);
+            state.metrics.result_stored(now);
+            true
+        }
+        Completed::Repeat => false,
+    };
+    Ok(Json(ResultResponse { stored }))
+}
+
+/// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
+#[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
+    params(("job" = i64, Path, description = "job id")),
+    request_body(content = serde_json::Value, description = "FailRequest {lease_token, message, retryable}"),
+    responses((status = 200, description = "FailResponse {state, attempt}"), (status = 409, description = "lease lost")))]
+#[tracing::instrument(name = "fail", skip_all, fields(job))]
+pub async fn fail(
+    State(state): State<AppState>,
+    Path(job): Path<i64>,
+    ApiJson(req): ApiJson<FailRequest>,
+) -> AppResult<Json<FailResponse>> {
+    tracing::Span::current().record("job", job);
+    let message: String = req.message.chars().take(4000).collect();
+    let mut tx = state.db.begin_write().await?;
+    let r = queue::fail(
+        &mut tx,
+        job,
+        &req.lease_token,
+        &message,
+        req.retryable,
+        now_ms(),
+    )
+    .await?;
+    tx.commit().await?;
+    let (job_state, attempt) = r.map_err(|e| refused(job, e))?;
+    tracing::info!(state = job_state.as_str(), attempt, %message, "worker reported failure");
+    Ok(Json(FailResponse {
+        state: job_state,
+        attempt,
+    }))
+}

@@ -1,0 +1,277 @@
+//! Sweeps: submission (axes × realizations expanded into jobs in one transaction), status,
+//! listing and cancellation (`/api/v1/sweeps`).
+
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use grainfrac_core::wire::{JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus};
+use sqlx::SqlitePool;
+
+use crate::AppState;
+use crate::db::{now_ms, rfc3339};
+use crate::error::{AppError, AppResult};
+use crate::expand::{self, MAX_JOBS};
+use crate::extract::ApiJson;
+use crate::queue;
+
+/// The sweep routes.
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/sweeps", post(submit).get(list))
+        .route("/sweeps/{id}", get(status))
+        .route("/sweeps/{id}/cancel", post(cancel))
+}
+
+/// Submit a sweep: validate the base scene and every point, then write the sweep, its points
+/// and all its jobs in one transaction.
+#[utoipa::path(post, path = "/api/v1/sweeps", tag = "sweeps",
+    request_body(content = serde_json::Value, description = "SweepRequest {name, scene, axes, realizations, seed, priority?}"),
+    responses((status = 201, description = "SweepCreated {id, points, jobs}"),
+              (status = 422, description = "invalid scene, unknown axis path or rejected value, naming the field"),
+              (status = 400, description = "malformed JSON"), (status = 413, description = "body too large")))]
+#[tracing::instrument(name = "submit_sweep", skip_all, fields(sweep, name = %req.name))]
+pub async fn submit(
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> AppResult<(StatusCode, Json<SweepCreated>)> {
+    if req.name.trim().is_empty() || req.name.len() > 200 {
+        return Err(AppError::invalid(
+            "invalid_field",
+            "name",
+            "give a name of 1 to 200 characters",
+        ));
+    }
+    if req.realizations == 0 {
+        return Err(AppError::invalid(
+            "invalid_field",
+            "realizations",
+            "must be at least 1",
+        ));
+    }
+    if req.seed > i64::MAX as u64 {
+        return Err(AppError::invalid(
+            "invalid_field",
+            "seed",
+            format!("must be at most {}", i64::MAX),
+        ));
+    }
+    let base = expand::base_scene(&req.scene)?;
+    // Expansion validates every point through the scene parser: CPU work off the runtime.
+    let (axes, seed) = (req.axes.clone(), req.seed);
+    let base_for_points = base.clone();
+    let points = tokio::task::spawn_blocking(move || expand::expand(&base_for_points, &axes, seed))
+        .await
+        .map_err(|e| AppError::Internal(format!("expansion task: {e}")))??;
+    let n_points = points.len() as u64;
+    let n_jobs = n_points * u64::from(req.realizations);
+    if n_jobs > MAX_JOBS {
+        return Err(AppError::invalid(
+            "too_large",
+            "realizations",
+            format!(
+                "{n_points} points × {} realizations = {n_jobs} jobs; at most {MAX_JOBS} per sweep",
+                req.realizations
+            ),
+        ));
+    }
+    let axes_json =
+        serde_json::to_string(&req.axes).map_err(|e| AppError::Internal(e.to_string()))?;
+    let base_json = base.to_string();
+    let now = now_ms();
+    let priority = req.priority.unwrap_or(0);
+
+    let mut tx = state.db.begin_write().await?;
+    let id: i64 = sqlx::query_scalar(
+        "INSERT INTO sweeps (name, base_scene, axes, realizations, seed, priority, points, jobs,
+                             created_at, updated_at)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?9) RETURNING id",
+    )
+    .bind(&req.name)
+    .bind(&base_json)
+    .bind(&axes_json)
+    .bind(i64::from(req.realizations))
+    .bind(req.seed as i64)
+    .bind(priority)
+    .bind(n_points as i64)
+    .bind(n_jobs as i64)
+    .bind(now)
+    .fetch_one(&mut *tx)
+    .await?;
+    for (idx, p) in points.iter().enumerate() {
+        let params: serde_json::Map<String, serde_json::Value> = p.params.iter().cloned().collect();
+        sqlx::query("INSERT INTO points (sweep_id, idx, params, scene) VALUES (?1, ?2, ?3, ?4)")
+            .bind(id)
+            .bind(idx as i64)
+            .bind(serde_json::Value::Object(params).to_string())
+            .bind(p.scene.to_string())
+            .execute(&mut *tx)
+            .await?;
+    }
+    // Realization-major order: every point gets its first realization before any its second,
+    // so a partly done sweep already covers the whole parameter space.
+    sqlx::query(
+        "INSERT INTO jobs (sweep_id, point_id, realization, priority, max_attempts, created_at,
+                           updated_at)
+         WITH RECURSIVE r(k) AS (SELECT 0 UNION ALL SELECT k + 1 FROM r WHERE k + 1 < ?2)
+         SELECT ?1, p.id, r.k, ?3, ?4, ?5, ?5 FROM r, points p WHERE p.sweep_id = ?1
+         ORDER BY r.k, p.idx",
+    )
+    .bind(id)
+    .bind(i64::from(req.realizations))
+    .bind(priority)
+    .bind(i64::from(state.max_attempts))
+    .bind(now)
+    .execute(&mut *tx)
+    .await?;
+    tx.commit().await?;
+    tracing::Span::current().record("sweep", id);
+    tracing::info!(points = n_points, jobs = n_jobs, "sweep submitted");
+    Ok((
+        StatusCode::CREATED,
+        Json(SweepCreated {
+            id,
+            points: n_points,
+            jobs: n_jobs,
+        }),
+    ))
+}
+
+/// The status of one sweep from the read pool, or `None` when it does not exist.
+pub async fn load_status(
+    pool: &SqlitePool,
+    id: i64,
+    now: i64,
+) -> Result<Option<SweepStatus>, sqlx::Error> {
+    let row: Option<(
+        String,
+        i64,
+        i64,
+        i64,
+        i64,
+        Option<i64>,
+        Option<i64>,
+        Option<i64>,
+    )> = sqlx::query_as(
+        "SELECT name, points, jobs, created_at, updated_at, cancelled_at,
+                (SELECT MAX(created_at) FROM results WHERE sweep_id = s.id),
+                (SELECT MAX(updated_at) FROM jobs WHERE sweep_id = s.id AND state = 'running')
+         FROM sweeps s WHERE id = ?1",
+    )
+    .bind(id)
+    .fetch_optional(pool)
+    .await?;
+    let Some((name, points, jobs, created, updated, cancelled, last_result, last_running)) = row
+    else {
+        return Ok(None);
+    };
+    let mut counts = StateCounts::default();
+    let by_state: Vec<(String, i64)> =
+        sqlx::query_as("SELECT state, COUNT(*) FROM jobs WHERE sweep_id = ?1 GROUP BY state")
+            .bind(id)
+            .fetch_all(pool)
+            .await?;
+    for (s, n) in by_state {
+        let n = n as u64;
+        match JobState::parse(&s) {
+            Some(JobState::Queued) => counts.queued = n,
+            Some(JobState::Running) => counts.running = n,
+            Some(JobState::Succeeded) => counts.succeeded = n,
+            Some(JobState::Failed) => counts.failed = n,
+            Some(JobState::Cancelled) => counts.cancelled = n,
+            None => {}
+        }
+    }
+    let remaining = counts.queued + counts.running;
+    let eta_s = if remaining == 0 {
+        Some(0.0)
+    } else {
+        // Rate of this sweep's results over the last ten minutes.
+        let (n, first): (i64, Option<i64>) = sqlx::query_as(
+            "SELECT COUNT(*), MIN(created_at) FROM results WHERE sweep_id = ?1 AND created_at >= ?2",
+        )
+        .bind(id)
+        .bind(now - 600_000)
+        .fetch_one(pool)
+        .await?;
+        match first {
+            Some(first) if n >= 2 && now > first => {
+                let per_s = n as f64 / ((now - first) as f64 / 1000.0);
+                Some(remaining as f64 / per_s)
+            }
+            _ => None,
+        }
+    };
+    let updated = [Some(updated), last_result, last_running]
+        .into_iter()
+        .flatten()
+        .max()
+        .unwrap_or(updated);
+    Ok(Some(SweepStatus {
+        id,
+        name,
+        points: points as u64,
+        jobs: jobs as u64,
+        counts,
+        created_at: rfc3339(created),
+        updated_at: rfc3339(updated),
+        cancelled: cancelled.is_some(),
+        eta_s,
+    }))
+}
+
+/// All sweeps, newest first.
+#[utoipa::path(get, path = "/api/v1/sweeps", tag = "sweeps",
+    responses((status = 200, description = "[SweepStatus]")))]
+pub async fn list(State(state): State<AppState>) -> AppResult<Json<Vec<SweepStatus>>> {
+    let ids: Vec<(i64,)> = sqlx::query_as("SELECT id FROM sweeps ORDER BY id DESC")
+        .fetch_all(&state.db.reader)
+        .await?;
+    let now = now_ms();
+    let mut out = Vec::with_capacity(ids.len());
+    for (id,) in ids {
+        if let Some(s) = load_status(&state.db.reader, id, now).await? {
+            out.push(s);
+        }
+    }
+    Ok(Json(out))
+}
+
+/// One sweep's progress.
+#[utoipa::path(get, path = "/api/v1/sweeps/{id}", tag = "sweeps",
+    params(("id" = i64, Path, description = "sweep id")),
+    responses((status = 200, description = "SweepStatus"), (status = 404, description = "no such sweep")))]
+#[tracing::instrument(name = "sweep_status", skip(state))]
+pub async fn status(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+) -> AppResult<Json<SweepStatus>> {
+    load_status(&state.db.reader, id, now_ms())
+        .await?
+        .map(Json)
+        .ok_or_else(|| AppError::NotFound(format!("sweep {id} does not exist")))
+}
+
+/// Cancel a sweep: queued jobs are cancelled now, running ones at their next heartbeat.
+#[utoipa::path(post, path = "/api/v1/sweeps/{id}/cancel", tag = "sweeps",
+    params(("id" = i64, Path, description = "sweep id")),
+    responses((status = 200, description = "SweepStatus after the cancel"), (status = 404, description = "no such sweep")))]
+#[tracing::instrument(name = "cancel_sweep", skip(state))]
+pub async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+) -> AppResult<Json<SweepStatus>> {
+    let now = now_ms();
+    let mut tx = state.db.begin_write().await?;
+    let n = queue::cancel_sweep(&mut tx, id, now).await?;
+    tx.commit().await?;
+    let Some(n) = n else {
+        return Err(AppError::NotFound(format!("sweep {id} does not exist")));
+    };
+    tracing::info!(cancelled_jobs = n, "sweep cancelled");
+    // Read our own write through the writer, so the answer reflects the cancel.
+    load_status(&state.db.writer, id, now)
+        .await?
+        .map(Json)
+        .ok_or_else(|| AppError::NotFound(format!("sweep {id} does not exist")))
+}

@@ -34,7 +34,7 @@ pub fn api_routes() -> Router<AppState> {
         Request bodies are the serde types of grainfrac_core::wire (named in each description)."),
     paths(
         crate::routes::sweeps::submit, crate::routes::sweeps::list, crate::routes::sweeps::status,
-        crate::routes::sweeps::cancel,
+        crate::routes::sweeps::cancel, crate::routes::sweeps::jobs,
         crate::routes::results::results, crate::routes::results::stats_handler,
         crate::routes::results::curve,
         crate::routes::jobs::claim, crate::routes::jobs::heartbeat, crate::routes::jobs::result,

@@ -21,6 +21,92 @@ pub fn routes() -> Router<AppState> {
         .route("/sweeps", post(submit).get(list))
         .route("/sweeps/{id}", get(status))
         .route("/sweeps/{id}/cancel", post(cancel))
+        .route("/sweeps/{id}/jobs", get(jobs))
+}
+
+/// `?state=` filter of the job listing.
+#[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
+pub struct JobFilter {
+    /// Only jobs in this state (`queued`, `running`, `succeeded`, `failed`, `cancelled`).
+    pub state: Option<String>,
+}
+
+/// One job of a sweep, as the queue sees it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+pub struct JobInfo {
+    /// Job id.
+    pub job: i64,
+    /// Point id.
+    pub point: i64,
+    /// Realization index.
+    pub realization: i64,
+    /// Queue state.
+    pub state: String,
+    /// Current (1-based) attempt.
+    pub attempt: i64,
+    /// Attempts allowed.
+    pub max_attempts: i64,
+    /// Worker of the last lease.
+    pub worker: Option<String>,
+    /// Last reported progress in [0, 1].
+    pub progress: Option<f64>,
+    /// Last failure message or lease expiry.
+    pub last_error: Option<String>,
+    /// End of the current lease (RFC 3339), while running.
+    pub lease_expires_at: Option<String>,
+}
+
+/// The jobs of a sweep with their state, attempt and last error.
+#[utoipa::path(get, path = "/api/v1/sweeps/{id}/jobs", tag = "sweeps",
+    params(("id" = i64, Path, description = "sweep id"), JobFilter),
+    responses((status = 200, body = [JobInfo]), (status = 404, description = "no such sweep")))]
+#[tracing::instrument(name = "sweep_jobs", skip(state, filter))]
+pub async fn jobs(
+    State(state): State<AppState>,
+    Path(id): Path<i64>,
+    axum::extract::Query(filter): axum::extract::Query<JobFilter>,
+) -> AppResult<Json<Vec<JobInfo>>> {
+    if let Some(s) = filter.state.as_deref()
+        && JobState::parse(s).is_none()
+    {
+        return Err(AppError::BadRequest(format!(
+            "state: unknown state {s:?}, expected queued, running, succeeded, failed or cancelled"
+        )));
+    }
+    let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?1")
+        .bind(id)
+        .fetch_optional(&state.db.reader)
+        .await?;
+    if exists.is_none() {
+        return Err(AppError::NotFound(format!("sweep {id} does not exist")));
+    }
+    #[allow(clippy::type_complexity)]
+    let rows: Vec<(i64, i64, i64, String, i64, i64, Option<String>, Option<f64>, Option<String>, Option<i64>)> =
+        sqlx::query_as(
+            "SELECT id, point_id, realization, state, attempt, max_attempts, worker, progress,
+                    last_error, lease_expires_at
+             FROM jobs WHERE sweep_id = ?1 AND (?2 IS NULL OR state = ?2) ORDER BY id",
+        )
+        .bind(id)
+        .bind(filter.state)
+        .fetch_all(&state.db.reader)
+        .await?;
+    Ok(Json(
+        rows.into_iter()
+            .map(|r| JobInfo {
+                job: r.0,
+                point: r.1,
+                realization: r.2,
+                state: r.3,
+                attempt: r.4,
+                max_attempts: r.5,
+                worker: r.6,
+                progress: r.7,
+                last_error: r.8,
+                lease_expires_at: r.9.map(rfc3339),
+            })
+            .collect(),
+    ))
 }
 
 /// Submit a sweep: validate the base scene and every point, then write the sweep, its points

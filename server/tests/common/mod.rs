@@ -124,6 +124,19 @@ impl TestServer {
         (status, r.json().await.unwrap_or(Value::Null))
     }
 
+    /// Report a failure of a lease, returning the status and body.
+    pub async fn fail(&self, lease: &Value, message: &str, retryable: bool) -> (u16, Value) {
+        let job = lease["job"].as_i64().unwrap();
+        let r = self
+            .post(
+                &format!("/jobs/{job}/fail"),
+                &json!({"lease_token": lease["lease_token"], "message": message, "retryable": retryable}),
+            )
+            .await;
+        let status = r.status().as_u16();
+        (status, r.json().await.unwrap_or(Value::Null))
+    }
+
     /// Job counts of a sweep.
     pub async fn counts(&self, sweep: i64) -> Value {
         self.get_json(&format!("/sweeps/{sweep}")).await["counts"].clone()

@@ -34,7 +34,8 @@ async fn sixty_four_claimers_over_ten_thousand_jobs() {
     let failed_once: Arc<Mutex<HashSet<i64>>> = Arc::default();
     let mut tasks = Vec::new();
     for w in 0..64 {
-        let (s, held, stored, failed_once) = (s.clone(), held.clone(), stored.clone(), failed_once.clone());
+        let (s, held, stored, failed_once) =
+            (s.clone(), held.clone(), stored.clone(), failed_once.clone());
         tasks.push(tokio::spawn(async move {
             let name = format!("w{w}");
             while let Some(lease) = s.claim(&name).await {
@@ -73,9 +74,17 @@ async fn sixty_four_claimers_over_ten_thousand_jobs() {
     assert_eq!(failed_once.lock().unwrap().len(), 200);
 
     let counts = s.counts(id).await;
-    assert_eq!(counts, json!({"queued": 0, "running": 0, "succeeded": 10_000, "failed": 0, "cancelled": 0}));
+    assert_eq!(
+        counts,
+        json!({"queued": 0, "running": 0, "succeeded": 10_000, "failed": 0, "cancelled": 0})
+    );
     let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
-    let n: u64 = stats["points"].as_array().unwrap().iter().map(|p| p["n"].as_u64().unwrap()).sum();
+    let n: u64 = stats["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["n"].as_u64().unwrap())
+        .sum();
     assert_eq!(n, 10_000);
     let rows = s.get_json(&format!("/sweeps/{id}/results")).await;
     let rows = rows.as_array().unwrap();
@@ -83,6 +92,7 @@ async fn sixty_four_claimers_over_ten_thousand_jobs() {
     let retried = rows.iter().filter(|r| r["attempt"] == 2).count();
     assert_eq!(retried, 200, "the failed-once jobs succeeded on attempt 2");
     // The peak stored is the first post's, not the repeat's.
-    assert!(rows.iter().all(|r| r["peak_stress_mpa"].as_f64().unwrap() == 100.0 + (r["job"].as_i64().unwrap() % 17) as f64));
+    assert!(rows.iter().all(|r| r["peak_stress_mpa"].as_f64().unwrap()
+        == 100.0 + (r["job"].as_i64().unwrap() % 17) as f64));
     Arc::try_unwrap(s).ok().unwrap().stop().await;
 }

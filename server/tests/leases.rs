@@ -18,7 +18,11 @@ async fn short_lease(max_attempts: u32, backoff_s: f64) -> TestServer {
 }
 
 async fn jobs(s: &TestServer, sweep: i64) -> Vec<Value> {
-    s.get_json(&format!("/sweeps/{sweep}/jobs")).await.as_array().unwrap().clone()
+    s.get_json(&format!("/sweeps/{sweep}/jobs"))
+        .await
+        .as_array()
+        .unwrap()
+        .clone()
 }
 
 async fn status_code(r: reqwest::Response) -> (u16, String) {
@@ -30,7 +34,9 @@ async fn status_code(r: reqwest::Response) -> (u16, String) {
 #[tokio::test]
 async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_fenced() {
     let s = short_lease(3, 0.0).await;
-    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"]
+        .as_i64()
+        .unwrap();
     let stale = s.claim("slow").await.unwrap();
     assert_eq!(stale["attempt"], 1);
     assert_eq!(s.claim("other").await, None, "one holder at a time");
@@ -40,7 +46,13 @@ async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_f
     let info = &jobs(&s, id).await[0];
     assert_eq!(info["state"], "queued");
     assert_eq!(info["attempt"], 2);
-    assert!(info["last_error"].as_str().unwrap().contains("lease expired"), "{info}");
+    assert!(
+        info["last_error"]
+            .as_str()
+            .unwrap()
+            .contains("lease expired"),
+        "{info}"
+    );
 
     let fresh = s.claim("fast").await.unwrap();
     assert_eq!(fresh["job"], job);
@@ -49,14 +61,20 @@ async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_f
 
     // The stale holder is refused and changes nothing.
     let hb = s
-        .post(&format!("/jobs/{job}/heartbeat"), &json!({"lease_token": stale["lease_token"], "progress": 0.9}))
+        .post(
+            &format!("/jobs/{job}/heartbeat"),
+            &json!({"lease_token": stale["lease_token"], "progress": 0.9}),
+        )
         .await;
     assert_eq!(status_code(hb).await, (409, "lease_lost".into()));
     let (code, body) = s.result(&stale, 999.0).await;
     assert_eq!(code, 409, "{body}");
     assert_eq!(body["error"]["code"], "lease_lost");
     let fail = s
-        .post(&format!("/jobs/{job}/fail"), &json!({"lease_token": stale["lease_token"], "message": "x", "retryable": false}))
+        .post(
+            &format!("/jobs/{job}/fail"),
+            &json!({"lease_token": stale["lease_token"], "message": "x", "retryable": false}),
+        )
         .await;
     assert_eq!(status_code(fail).await.0, 409);
     let info = &jobs(&s, id).await[0];
@@ -77,7 +95,15 @@ async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_f
     assert_eq!(rows[0]["attempt"], 2);
     assert_eq!(rows[0]["worker"], "fast");
 
-    let m = s.http.get(s.url("/metrics")).send().await.unwrap().text().await.unwrap();
+    let m = s
+        .http
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
     assert!(m.contains("grainfrac_lease_expiries_total 1"), "{m}");
     s.stop().await;
 }
@@ -90,7 +116,12 @@ async fn heartbeats_keep_a_lease_alive_past_its_first_expiry() {
     let job = lease["job"].as_i64().unwrap();
     for _ in 0..6 {
         tokio::time::sleep(Duration::from_millis(100)).await;
-        let hb = s.post(&format!("/jobs/{job}/heartbeat"), &json!({"lease_token": lease["lease_token"]})).await;
+        let hb = s
+            .post(
+                &format!("/jobs/{job}/heartbeat"),
+                &json!({"lease_token": lease["lease_token"]}),
+            )
+            .await;
         assert_eq!(hb.status(), 200);
     }
     assert_eq!(s.result(&lease, 100.0).await.0, 200);
@@ -100,7 +131,9 @@ async fn heartbeats_keep_a_lease_alive_past_its_first_expiry() {
 #[tokio::test]
 async fn retryable_failures_stop_at_max_attempts_with_the_last_message() {
     let s = short_lease(2, 0.0).await;
-    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"]
+        .as_i64()
+        .unwrap();
     let first = s.claim("w").await.unwrap();
     let (_, r) = s.fail(&first, "out of memory (1)", true).await;
     assert_eq!(r, json!({"state": "queued", "attempt": 2}));
@@ -119,13 +152,18 @@ async fn retryable_failures_stop_at_max_attempts_with_the_last_message() {
 #[tokio::test]
 async fn expiry_on_the_last_attempt_fails_the_job_and_non_retryable_fails_at_once() {
     let s = short_lease(2, 0.0).await;
-    let id = s.submit(&sweep_body(&[4.0, 5.0], 1)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0, 5.0], 1)).await["id"]
+        .as_i64()
+        .unwrap();
     // Job A: two expired leases → failed.
     let a1 = s.claim("w").await.unwrap();
     let b = s.claim("w").await.unwrap();
     let job_b = b["job"].as_i64().unwrap();
     let r: Value = s
-        .post(&format!("/jobs/{job_b}/fail"), &json!({"lease_token": b["lease_token"], "message": "mesh failed", "retryable": false}))
+        .post(
+            &format!("/jobs/{job_b}/fail"),
+            &json!({"lease_token": b["lease_token"], "message": "mesh failed", "retryable": false}),
+        )
         .await
         .json()
         .await
@@ -133,12 +171,21 @@ async fn expiry_on_the_last_attempt_fails_the_job_and_non_retryable_fails_at_onc
     assert_eq!(r, json!({"state": "failed", "attempt": 1}));
     tokio::time::sleep(Duration::from_millis(600)).await;
     let a2 = s.claim("w").await.unwrap();
-    assert_eq!((a2["job"].clone(), a2["attempt"].clone()), (a1["job"].clone(), json!(2)));
+    assert_eq!(
+        (a2["job"].clone(), a2["attempt"].clone()),
+        (a1["job"].clone(), json!(2))
+    );
     tokio::time::sleep(Duration::from_millis(600)).await;
     let all = jobs(&s, id).await;
     assert!(all.iter().all(|j| j["state"] == "failed"), "{all:?}");
     let a = all.iter().find(|j| j["job"] == a1["job"]).unwrap();
-    assert!(a["last_error"].as_str().unwrap().contains("lease expired on attempt 2"), "{a}");
+    assert!(
+        a["last_error"]
+            .as_str()
+            .unwrap()
+            .contains("lease expired on attempt 2"),
+        "{a}"
+    );
     let bj = all.iter().find(|j| j["job"] == job_b).unwrap();
     assert_eq!(bj["last_error"], "mesh failed");
     assert_eq!(s.claim("w").await, None);
@@ -148,7 +195,9 @@ async fn expiry_on_the_last_attempt_fails_the_job_and_non_retryable_fails_at_onc
 #[tokio::test]
 async fn backoff_holds_an_expired_job_back() {
     let s = short_lease(3, 30.0).await;
-    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"]
+        .as_i64()
+        .unwrap();
     s.claim("w").await.unwrap();
     tokio::time::sleep(Duration::from_millis(600)).await;
     assert_eq!(s.counts(id).await["queued"], 1);
@@ -159,7 +208,9 @@ async fn backoff_holds_an_expired_job_back() {
 #[tokio::test]
 async fn cancel_stops_queued_jobs_and_tells_running_ones_at_their_heartbeat() {
     let s = TestServer::start(|_| {}).await;
-    let id = s.submit(&sweep_body(&[4.0, 5.0], 2)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0, 5.0], 2)).await["id"]
+        .as_i64()
+        .unwrap();
     let lease = s.claim("w").await.unwrap();
     let job = lease["job"].as_i64().unwrap();
     let r = s.post(&format!("/sweeps/{id}/cancel"), &json!({})).await;
@@ -167,12 +218,23 @@ async fn cancel_stops_queued_jobs_and_tells_running_ones_at_their_heartbeat() {
     let st: Value = r.json().await.unwrap();
     assert_eq!(st["counts"]["cancelled"], 4);
     assert_eq!(st["cancelled"], true);
-    let hb = s.post(&format!("/jobs/{job}/heartbeat"), &json!({"lease_token": lease["lease_token"]})).await;
+    let hb = s
+        .post(
+            &format!("/jobs/{job}/heartbeat"),
+            &json!({"lease_token": lease["lease_token"]}),
+        )
+        .await;
     assert_eq!(status_code(hb).await, (409, "sweep_cancelled".into()));
     let (code, body) = s.result(&lease, 100.0).await;
-    assert_eq!((code, body["error"]["code"].clone()), (409, json!("sweep_cancelled")));
+    assert_eq!(
+        (code, body["error"]["code"].clone()),
+        (409, json!("sweep_cancelled"))
+    );
     assert_eq!(s.claim("w").await, None);
-    assert_eq!(s.get_json(&format!("/sweeps/{id}/results")).await, json!([]));
+    assert_eq!(
+        s.get_json(&format!("/sweeps/{id}/results")).await,
+        json!([])
+    );
     assert_eq!(s.post("/sweeps/77/cancel", &json!({})).await.status(), 404);
     s.stop().await;
 }

@@ -81,16 +81,26 @@ pub async fn jobs(
         return Err(AppError::NotFound(format!("sweep {id} does not exist")));
     }
     #[allow(clippy::type_complexity)]
-    let rows: Vec<(i64, i64, i64, String, i64, i64, Option<String>, Option<f64>, Option<String>, Option<i64>)> =
-        sqlx::query_as(
-            "SELECT id, point_id, realization, state, attempt, max_attempts, worker, progress,
+    let rows: Vec<(
+        i64,
+        i64,
+        i64,
+        String,
+        i64,
+        i64,
+        Option<String>,
+        Option<f64>,
+        Option<String>,
+        Option<i64>,
+    )> = sqlx::query_as(
+        "SELECT id, point_id, realization, state, attempt, max_attempts, worker, progress,
                     last_error, lease_expires_at
              FROM jobs WHERE sweep_id = ?1 AND (?2 IS NULL OR state = ?2) ORDER BY id",
-        )
-        .bind(id)
-        .bind(filter.state)
-        .fetch_all(&state.db.reader)
-        .await?;
+    )
+    .bind(id)
+    .bind(filter.state)
+    .fetch_all(&state.db.reader)
+    .await?;
     Ok(Json(
         rows.into_iter()
             .map(|r| JobInfo {
@@ -163,35 +173,83 @@ pub async fn submit(
     }
     let axes_json =
         serde_json::to_string(&req.axes).map_err(|e| AppError::Internal(e.to_string()))?;
-    let base_json = base.to_string();
-    let now = now_ms();
-    let priority = req.priority.unwrap_or(0);
-
+    let new = NewSweep {
+        name: &req.name,
+        base_scene: &base,
+        axes_json: &axes_json,
+        points: &points,
+        realizations: req.realizations,
+        seed: req.seed,
+        priority: req.priority.unwrap_or(0),
+        max_attempts: state.max_attempts,
+    };
     let mut tx = state.db.begin_write().await?;
+    let id = insert_sweep(&mut tx, &new, now_ms()).await?;
+    tx.commit().await?;
+    tracing::Span::current().record("sweep", id);
+    tracing::info!(points = n_points, jobs = n_jobs, "sweep submitted");
+    Ok((
+        StatusCode::CREATED,
+        Json(SweepCreated {
+            id,
+            points: n_points,
+            jobs: n_jobs,
+        }),
+    ))
+}
+
+/// A validated, expanded sweep ready to be written.
+#[derive(Debug, Clone, Copy)]
+pub struct NewSweep<'a> {
+    /// Name.
+    pub name: &'a str,
+    /// The full base scene.
+    pub base_scene: &'a serde_json::Value,
+    /// The submitted axes as JSON text.
+    pub axes_json: &'a str,
+    /// The expanded points.
+    pub points: &'a [expand::Point],
+    /// Realizations per point.
+    pub realizations: u32,
+    /// Seed of every job's scene.
+    pub seed: u64,
+    /// Claim priority (higher first).
+    pub priority: i64,
+    /// Attempts per job.
+    pub max_attempts: u32,
+}
+
+/// Write a sweep, its points and all its jobs (inside the caller's write transaction).
+pub async fn insert_sweep(
+    conn: &mut sqlx::SqliteConnection,
+    new: &NewSweep<'_>,
+    now: i64,
+) -> Result<i64, sqlx::Error> {
+    let n_points = new.points.len() as i64;
     let id: i64 = sqlx::query_scalar(
         "INSERT INTO sweeps (name, base_scene, axes, realizations, seed, priority, points, jobs,
                              created_at, updated_at)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?9) RETURNING id",
     )
-    .bind(&req.name)
-    .bind(&base_json)
-    .bind(&axes_json)
-    .bind(i64::from(req.realizations))
-    .bind(req.seed as i64)
-    .bind(priority)
-    .bind(n_points as i64)
-    .bind(n_jobs as i64)
+    .bind(new.name)
+    .bind(new.base_scene.to_string())
+    .bind(new.axes_json)
+    .bind(i64::from(new.realizations))
+    .bind(new.seed as i64)
+    .bind(new.priority)
+    .bind(n_points)
+    .bind(n_points * i64::from(new.realizations))
     .bind(now)
-    .fetch_one(&mut *tx)
+    .fetch_one(&mut *conn)
     .await?;
-    for (idx, p) in points.iter().enumerate() {
+    for (idx, p) in new.points.iter().enumerate() {
         let params: serde_json::Map<String, serde_json::Value> = p.params.iter().cloned().collect();
         sqlx::query("INSERT INTO points (sweep_id, idx, params, scene) VALUES (?1, ?2, ?3, ?4)")
             .bind(id)
             .bind(idx as i64)
             .bind(serde_json::Value::Object(params).to_string())
             .bind(p.scene.to_string())
-            .execute(&mut *tx)
+            .execute(&mut *conn)
             .await?;
     }
     // Realization-major order: every point gets its first realization before any its second,
@@ -204,23 +262,13 @@ pub async fn submit(
          ORDER BY r.k, p.idx",
     )
     .bind(id)
-    .bind(i64::from(req.realizations))
-    .bind(priority)
-    .bind(i64::from(state.max_attempts))
+    .bind(i64::from(new.realizations))
+    .bind(new.priority)
+    .bind(i64::from(new.max_attempts))
     .bind(now)
-    .execute(&mut *tx)
+    .execute(&mut *conn)
     .await?;
-    tx.commit().await?;
-    tracing::Span::current().record("sweep", id);
-    tracing::info!(points = n_points, jobs = n_jobs, "sweep submitted");
-    Ok((
-        StatusCode::CREATED,
-        Json(SweepCreated {
-            id,
-            points: n_points,
-            jobs: n_jobs,
-        }),
-    ))
+    Ok(id)
 }
 
 /// The status of one sweep from the read pool, or `None` when it does not exist.

@@ -1,1 +1,201 @@
-fn main() {}
+//! Queue and statistics benchmark (harness = false; `cargo bench -p grainfrac-server`).
+//!
+//! 1. Claim + result pairs per second over HTTP on loopback with 1, 16 and 64 concurrent
+//!    clients against a real server (in this process, on a temporary SQLite file).
+//! 2. The statistics query over one sweep of 1,000,000 results inserted directly (cold: computed
+//!    from SQLite; warm: from the per-sweep cache).
+//! 3. From these, how many workers one server sustains at 10 s and 60 s per job.
+//!
+//! Every figure is the median of several runs. `GRAINFRAC_BENCH_RESULTS` changes the size of
+//! the statistics sweep (default 1,000,000).
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use common::{TestServer, granite};
+use grainfrac_server::routes::results::compute_stats;
+use grainfrac_server::routes::sweeps::{NewSweep, insert_sweep};
+use grainfrac_server::{Db, expand};
+use serde_json::json;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Pairs per second for `clients` concurrent claim → result loops over `jobs` jobs.
+async fn pairs_per_second(clients: usize, jobs: usize) -> f64 {
+    let s = Arc::new(TestServer::start(|_| {}).await);
+    let points = 100;
+    let values: Vec<f64> = (0..points).map(|i| 2.0 + i as f64 * 0.05).collect();
+    s.submit(&json!({
+        "name": "bench", "scene": granite(), "realizations": jobs / points, "seed": 1,
+        "axes": [{"path": "boundaries.interphase.tensile_strength_mpa", "values": values}]
+    }))
+    .await;
+    let t0 = Instant::now();
+    let mut tasks = Vec::new();
+    for c in 0..clients {
+        let s = s.clone();
+        tasks.push(tokio::spawn(async move {
+            let name = format!("bench-{c}");
+            let mut n = 0usize;
+            while let Some(lease) = s.claim(&name).await {
+                let (code, _) = s.result(&lease, 100.0).await;
+                assert_eq!(code, 200);
+                n += 1;
+            }
+            n
+        }));
+    }
+    let mut done = 0;
+    for t in tasks {
+        done += t.await.unwrap();
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    assert_eq!(done, jobs / points * points);
+    Arc::try_unwrap(s).ok().unwrap().stop().await;
+    done as f64 / secs
+}
+
+/// Build a sweep of `points × realizations` results directly in SQL; its id.
+async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
+    let base = expand::base_scene(&granite()).unwrap();
+    let values: Vec<serde_json::Value> =
+        (0..points).map(|i| json!(2.0 + i as f64 * 0.01)).collect();
+    let axes = vec![grainfrac_core::wire::Axis {
+        path: "boundaries.interphase.tensile_strength_mpa".into(),
+        values: Some(values),
+        min: None,
+        max: None,
+        samples: None,
+        sampling: None,
+    }];
+    let pts = expand::expand(&base, &axes, 1).unwrap();
+    let mut tx = db.begin_write().await.unwrap();
+    let id = insert_sweep(
+        &mut tx,
+        &NewSweep {
+            name: "big",
+            base_scene: &base,
+            axes_json: &serde_json::to_string(&axes).unwrap(),
+            points: &pts,
+            realizations,
+            seed: 1,
+            priority: 0,
+            max_attempts: 3,
+        },
+        0,
+    )
+    .await
+    .unwrap();
+    // Pseudo-random but plausible scalars, all computed inside SQLite.
+    sqlx::query(
+        "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
+             peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
+             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+             homophase_mode_i, homophase_mode_ii, homophase_mixed,
+             interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
+             grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
+             energy_balance_error, stopped_because, created_at)
+         SELECT id, sweep_id, point_id, 1, realization, 1, 'bench',
+             150.0 + (abs(random()) % 100000) / 1000.0, 55.0 + (abs(random()) % 10000) / 1000.0,
+             0.2 + (abs(random()) % 1000) / 10000.0, 0.003,
+             abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
+             abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
+             abs(random()) % 50, abs(random()) % 50, abs(random()) % 50, 0,
+             160, 14000, 20500, 300000, 25.0, 1.7e8, 0.004, 'post_peak_drop', 0
+         FROM jobs WHERE sweep_id = ?1",
+    )
+    .bind(id)
+    .execute(&mut *tx)
+    .await
+    .unwrap();
+    sqlx::query("UPDATE jobs SET state = 'succeeded' WHERE sweep_id = ?1")
+        .bind(id)
+        .execute(&mut *tx)
+        .await
+        .unwrap();
+    tx.commit().await.unwrap();
+    sqlx::query("ANALYZE").execute(&db.writer).await.unwrap();
+    id
+}
+
+#[tokio::main]
+async fn main() {
+    // `cargo bench` passes `--bench`; nothing else is accepted.
+    let runs = 3;
+    println!(
+        "grainfrac-server queue benchmark ({} CPUs)",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
+    println!();
+    println!("| clients | jobs per run | claim+result pairs/s (median of {runs}) |");
+    println!("|--------:|-------------:|---------------------------------:|");
+    let mut at64 = 0.0;
+    for (clients, jobs) in [(1usize, 3_000usize), (16, 10_000), (64, 20_000)] {
+        let mut rates = Vec::new();
+        for _ in 0..runs {
+            rates.push(pairs_per_second(clients, jobs).await);
+        }
+        let m = median(rates);
+        if clients == 64 {
+            at64 = m;
+        }
+        println!("| {clients:>7} | {jobs:>12} | {m:>32.0} |");
+    }
+
+    let total: usize = std::env::var("GRAINFRAC_BENCH_RESULTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_000);
+    let points = 1_000.min(total);
+    let realizations = (total / points) as u32;
+    let dir = tempfile::tempdir().unwrap();
+    let db = Db::open(&dir.path().join("stats.sqlite"), 2).await.unwrap();
+    let t0 = Instant::now();
+    let id = big_sweep(&db, points, realizations).await;
+    let setup = t0.elapsed().as_secs_f64();
+    let mut cold = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        let s = compute_stats(&db.reader, id).await.unwrap();
+        cold.push(t.elapsed().as_secs_f64() * 1000.0);
+        assert_eq!(
+            s.points.iter().map(|p| p.n).sum::<u64>() as usize,
+            points * realizations as usize
+        );
+    }
+    println!();
+    println!("| statistics over one sweep | results | points | median ms (of 5) |");
+    println!("|---------------------------|--------:|-------:|-----------------:|");
+    println!(
+        "| cold (SQL + Rust)         | {:>7} | {points:>6} | {:>16.1} |",
+        points * realizations as usize,
+        median(cold)
+    );
+    println!("(setup: {setup:.1} s to insert the sweep and its results directly)");
+    println!(
+        "(warm: the server caches a sweep's statistics until its next result; a cache hit is an Arc clone)"
+    );
+
+    println!();
+    println!(
+        "Workers one server sustains, from {at64:.0} pairs/s at 64 clients. Each job costs one claim,"
+    );
+    println!("one result and a heartbeat every lease/3 = 20 s (counted as half a pair each):");
+    println!("| seconds per job | heartbeats per job | workers at 100 % of capacity | at 50 % |");
+    println!("|----------------:|-------------------:|-----------------------------:|--------:|");
+    for t in [10.0f64, 60.0] {
+        let hb = (t / 20.0).floor();
+        let per_worker = (1.0 + 0.5 * hb) / t;
+        let w = at64 / per_worker;
+        println!("| {t:>15.0} | {hb:>18.0} | {w:>28.0} | {:>7.0} |", w / 2.0);
+    }
+    db.close().await;
+}

@@ -75,14 +75,6 @@ pub async fn claim(
     token: &str,
     now: i64,
 ) -> Result<Option<Lease>, sqlx::Error> {
-    sqlx::query(
-        "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, 0)
-         ON CONFLICT (name) DO UPDATE SET last_seen = excluded.last_seen",
-    )
-    .bind(worker)
-    .bind(now)
-    .execute(&mut *conn)
-    .await?;
     let expires = now + cfg.lease_ms;
     let row = sqlx::query(
         "UPDATE jobs SET state = 'running', lease_token = ?1, lease_expires_at = ?2, worker = ?3,
@@ -97,6 +89,16 @@ pub async fn claim(
     .bind(now)
     .fetch_optional(&mut *conn)
     .await?;
+    sqlx::query(
+        "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, ?3)
+         ON CONFLICT (name) DO UPDATE SET last_seen = excluded.last_seen,
+                                          claims = claims + excluded.claims",
+    )
+    .bind(worker)
+    .bind(now)
+    .bind(i64::from(row.is_some()))
+    .execute(&mut *conn)
+    .await?;
     let Some(row) = row else {
         return Ok(None);
     };
@@ -109,10 +111,6 @@ pub async fn claim(
     .bind(point)
     .fetch_one(&mut *conn)
     .await?;
-    sqlx::query("UPDATE workers SET claims = claims + 1 WHERE name = ?1")
-        .bind(worker)
-        .execute(&mut *conn)
-        .await?;
     let mut scene: serde_json::Value = serde_json::from_str(&scene_text)
         .map_err(|e| sqlx::Error::Decode(format!("point {point} scene: {e}").into()))?;
     scene["seed"] = serde_json::Value::from(seed as u64);

@@ -52,6 +52,15 @@ async fn sweep_round_trip_submit_claim_heartbeat_result_stats_export() {
         let (code, body) = s.result(&lease, 150.0 + 10.0 * strength).await;
         assert_eq!(code, 200, "{body}");
         assert_eq!(body["stored"], true);
+        // Statistics follow every stored result (the per-sweep cache is invalidated).
+        let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
+        let n: u64 = stats["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["n"].as_u64().unwrap())
+            .sum();
+        assert_eq!(n, seen.len() as u64);
     }
     seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
     assert_eq!(

@@ -8,7 +8,9 @@ use common::{TestServer, sweep_body};
 use serde_json::{Value, json};
 
 /// Peak stresses of the 12 realizations of the first point (a skewed, Weibull-like sample).
-const PEAKS: [f64; 12] = [182.0, 195.5, 201.2, 171.3, 208.9, 190.0, 199.7, 187.4, 215.2, 178.8, 204.1, 193.6];
+const PEAKS: [f64; 12] = [
+    182.0, 195.5, 201.2, 171.3, 208.9, 190.0, 199.7, 187.4, 215.2, 178.8, 204.1, 193.6,
+];
 
 fn approx(a: &Value, b: f64, tol: f64) {
     let a = a.as_f64().unwrap_or_else(|| panic!("{a} is not a number"));
@@ -21,7 +23,11 @@ fn percentile(xs: &[f64], p: f64) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let h = (v.len() - 1) as f64 * p;
     let (lo, frac) = (h.floor() as usize, h - h.floor());
-    if lo + 1 < v.len() { v[lo] * (1.0 - frac) + v[lo + 1] * frac } else { v[lo] }
+    if lo + 1 < v.len() {
+        v[lo] * (1.0 - frac) + v[lo + 1] * frac
+    } else {
+        v[lo]
+    }
 }
 
 /// Weibull (modulus, scale) maximising the log-likelihood over a grid of moduli (step 1e-3),
@@ -47,11 +53,15 @@ fn weibull_grid(xs: &[f64]) -> (f64, f64) {
 async fn stats_match_independent_computations() {
     let s = TestServer::start(|_| {}).await;
     // Point 0 (strength 4) gets 12 realizations; point 1 (strength 6) gets only its first.
-    let id = s.submit(&sweep_body(&[4.0, 6.0], 12)).await["id"].as_i64().unwrap();
+    let id = s.submit(&sweep_body(&[4.0, 6.0], 12)).await["id"]
+        .as_i64()
+        .unwrap();
     let mut e_values = Vec::new();
     while let Some(lease) = s.claim("w").await {
         let r = lease["scene"]["realization"].as_u64().unwrap() as usize;
-        let strength = lease["scene"]["boundaries"]["interphase"]["tensile_strength_mpa"].as_f64().unwrap();
+        let strength = lease["scene"]["boundaries"]["interphase"]["tensile_strength_mpa"]
+            .as_f64()
+            .unwrap();
         let job = lease["job"].as_i64().unwrap();
         if strength == 6.0 && r > 0 {
             s.fail(&lease, "not needed", false).await;
@@ -66,13 +76,24 @@ async fn stats_match_independent_computations() {
         let mut summary = common::summary(7, r as u64, peak, e, nu);
         // Point 0: realization r has r interphase mode-I cracks and 2 homophase mixed ones.
         summary.cracks = grainfrac_core::summary::CrackCounts {
-            interphase: grainfrac_core::summary::ModeCounts { mode_i: r as u64, mode_ii: 0, mixed: 0 },
-            homophase: grainfrac_core::summary::ModeCounts { mode_i: 0, mode_ii: 0, mixed: 2 },
+            interphase: grainfrac_core::summary::ModeCounts {
+                mode_i: r as u64,
+                mode_ii: 0,
+                mixed: 0,
+            },
+            homophase: grainfrac_core::summary::ModeCounts {
+                mode_i: 0,
+                mode_ii: 0,
+                mixed: 2,
+            },
             ..Default::default()
         }
         .with_total();
         let resp = s
-            .post(&format!("/jobs/{job}/result"), &json!({"lease_token": lease["lease_token"], "summary": summary}))
+            .post(
+                &format!("/jobs/{job}/result"),
+                &json!({"lease_token": lease["lease_token"], "summary": summary}),
+            )
             .await;
         assert_eq!(resp.status(), 200);
     }
@@ -102,15 +123,27 @@ async fn stats_match_independent_computations() {
 
     let e_mean = e_values.iter().sum::<f64>() / n;
     approx(&p0["youngs_modulus_gpa"]["mean"], e_mean, 1e-12);
-    approx(&p0["youngs_modulus_gpa"]["median"], percentile(&e_values, 0.5), 1e-12);
+    approx(
+        &p0["youngs_modulus_gpa"]["median"],
+        percentile(&e_values, 0.5),
+        1e-12,
+    );
     approx(&p0["poisson_ratio"]["max"], 0.31, 1e-12);
 
     // Cracks: Σr = 66 interphase mode I, 24 homophase mixed.
     assert_eq!(p0["cracks"]["interphase"]["mode_i"], 66);
     assert_eq!(p0["cracks"]["homophase"]["mixed"], 24);
     assert_eq!(p0["cracks"]["total"], 90);
-    approx(&p0["crack_fractions"]["by_kind"]["interphase"], 66.0 / 90.0, 1e-12);
-    approx(&p0["crack_fractions"]["by_mode"]["mixed"], 24.0 / 90.0, 1e-12);
+    approx(
+        &p0["crack_fractions"]["by_kind"]["interphase"],
+        66.0 / 90.0,
+        1e-12,
+    );
+    approx(
+        &p0["crack_fractions"]["by_mode"]["mixed"],
+        24.0 / 90.0,
+        1e-12,
+    );
     approx(&p0["crack_fractions"]["by_kind"]["intraphase"], 0.0, 0.0);
     approx(&p0["cracks_per_realization"], 7.5, 1e-12);
 

@@ -1,5 +1,5 @@
 -- grainfrac sweep server schema, version 1. Results keep their scalars in columns (one row
--- per job, UNIQUE job_id) and their documents in result_documents.
+-- per job, UNIQUE job_id) for aggregation, and the full summary and curve as the last columns.
 -- Times are integer milliseconds since the Unix epoch (UTC). JSON is stored as TEXT.
 
 CREATE TABLE sweeps (
@@ -90,14 +90,9 @@ CREATE TABLE results (
     element_steps_per_s   REAL    NOT NULL,
     energy_balance_error  REAL    NOT NULL,
     stopped_because       TEXT    NOT NULL,
-    created_at            INTEGER NOT NULL
-);
-
--- The documents of a result, apart from its scalars so that aggregation scans stay narrow.
-CREATE TABLE result_documents (
-    result_id  INTEGER PRIMARY KEY REFERENCES results(id) ON DELETE CASCADE,
-    summary    TEXT NOT NULL,                  -- the full summary.json
-    curve      TEXT                            -- curve.csv text
+    created_at            INTEGER NOT NULL,
+    summary               TEXT    NOT NULL,   -- the full summary.json
+    curve                 TEXT                -- curve.csv text
 );
 
 -- Statistics scan one sweep's results point by point from this index alone (it covers every

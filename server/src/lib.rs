@@ -46,6 +46,8 @@ pub struct AppState {
     pub stats_cache: Arc<Mutex<HashMap<i64, (u64, Arc<routes::results::StatsResponse>)>>>,
     /// Results stored per sweep since start-up (bumped after each commit).
     pub generations: Arc<Mutex<HashMap<i64, u64>>>,
+    /// Workers seen since the last flush to the `workers` table: name → (last seen, claims).
+    pub workers_seen: Arc<Mutex<HashMap<String, (i64, u64)>>>,
 }
 
 impl AppState {
@@ -57,6 +59,29 @@ impl AppState {
             .expect("generation lock")
             .get(&sweep)
             .unwrap_or(&0)
+    }
+
+    /// Note a worker's claim at `now`; written to the `workers` table by the reaper's next tick,
+    /// so claims do not pay for it.
+    pub fn worker_seen(&self, name: &str, now: i64, granted: bool) {
+        let mut seen = self.workers_seen.lock().expect("workers lock");
+        let e = seen.entry(name.to_string()).or_insert((now, 0));
+        e.0 = e.0.max(now);
+        e.1 += u64::from(granted);
+    }
+
+    /// Write the workers seen since the last flush.
+    pub async fn flush_workers(&self) -> Result<(), sqlx::Error> {
+        let seen: Vec<(String, i64, u64)> = {
+            let mut map = self.workers_seen.lock().expect("workers lock");
+            map.drain().map(|(k, (t, n))| (k, t, n)).collect()
+        };
+        if seen.is_empty() {
+            return Ok(());
+        }
+        let mut tx = self.db.begin_write().await?;
+        queue::record_workers(&mut tx, &seen).await?;
+        tx.commit().await
     }
 
     /// Record that a result of `sweep` was committed.
@@ -167,6 +192,7 @@ pub async fn serve(
         metrics: Arc::new(metrics::Metrics::default()),
         stats_cache: Arc::default(),
         generations: Arc::default(),
+        workers_seen: Arc::default(),
     };
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let reaper = tokio::spawn(reaper(
@@ -194,12 +220,10 @@ pub async fn serve(
 
 /// Return expired leases to the queue every `every` until told to stop.
 async fn reaper(state: AppState, every: Duration, mut stop: tokio::sync::watch::Receiver<bool>) {
-    let mut tick = tokio::time::interval(every);
-    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
-        tokio::select! {
-            _ = tick.tick() => {}
-            _ = stop.wait_for(|&v| v) => return,
+        if *stop.borrow() {
+            let _ = state.flush_workers().await;
+            return;
         }
         match reap_once(&state, db::now_ms()).await {
             Ok(r) if r.requeued + r.failed > 0 => {
@@ -211,6 +235,13 @@ async fn reaper(state: AppState, every: Duration, mut stop: tokio::sync::watch::
             }
             Ok(_) => {}
             Err(e) => tracing::error!(error = %e, "reaper pass failed"),
+        }
+        if let Err(e) = state.flush_workers().await {
+            tracing::error!(error = %e, "recording workers failed");
+        }
+        tokio::select! {
+            _ = tokio::time::sleep(every) => {}
+            _ = stop.changed() => {}
         }
     }
 }

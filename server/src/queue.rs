@@ -67,7 +67,7 @@ pub fn new_token() -> String {
 }
 
 /// Lease the highest-priority, oldest claimable job to `worker`, or `None` when nothing is
-/// claimable (empty queue, or every queued job is in its backoff).
+/// claimable (empty queue, or every queued job is in its backoff). One statement.
 pub async fn claim(
     conn: &mut SqliteConnection,
     cfg: &QueueConfig,
@@ -81,7 +81,9 @@ pub async fn claim(
                 started_at = ?4, updated_at = ?4, progress = 0
          WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before <= ?4
                      ORDER BY priority DESC, id LIMIT 1)
-         RETURNING id, sweep_id, point_id, realization, attempt",
+         RETURNING id, sweep_id, point_id, realization, attempt,
+                   (SELECT scene FROM points WHERE points.id = jobs.point_id) AS scene,
+                   (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
     .bind(token)
     .bind(expires)
@@ -89,28 +91,14 @@ pub async fn claim(
     .bind(now)
     .fetch_optional(&mut *conn)
     .await?;
-    sqlx::query(
-        "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, ?3)
-         ON CONFLICT (name) DO UPDATE SET last_seen = excluded.last_seen,
-                                          claims = claims + excluded.claims",
-    )
-    .bind(worker)
-    .bind(now)
-    .bind(i64::from(row.is_some()))
-    .execute(&mut *conn)
-    .await?;
     let Some(row) = row else {
         return Ok(None);
     };
     let job: i64 = row.get("id");
     let point: i64 = row.get("point_id");
     let realization: i64 = row.get("realization");
-    let (scene_text, seed): (String, i64) = sqlx::query_as(
-        "SELECT p.scene, s.seed FROM points p JOIN sweeps s ON s.id = p.sweep_id WHERE p.id = ?1",
-    )
-    .bind(point)
-    .fetch_one(&mut *conn)
-    .await?;
+    let scene_text: String = row.get("scene");
+    let seed: i64 = row.get("seed");
     let mut scene: serde_json::Value = serde_json::from_str(&scene_text)
         .map_err(|e| sqlx::Error::Decode(format!("point {point} scene: {e}").into()))?;
     scene["seed"] = serde_json::Value::from(seed as u64);
@@ -180,9 +168,12 @@ pub enum Completed {
     Stored(i64),
     /// This same lease had already stored its result (a retried post): nothing new.
     Repeat,
+    /// The summary's (seed, realization) are not the job's, which are given; the caller must
+    /// roll back.
+    WrongJob(u64, u64),
 }
 
-/// Store the result of a valid lease and mark the job succeeded.
+/// Store the result of a valid lease and mark the job succeeded (two statements).
 pub async fn complete(
     conn: &mut SqliteConnection,
     job: i64,
@@ -196,7 +187,8 @@ pub async fn complete(
         "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, updated_at = ?1,
                 lease_expires_at = NULL
          WHERE id = ?2 AND state = 'running' AND lease_token = ?3 AND lease_expires_at > ?1
-         RETURNING sweep_id, point_id, realization, attempt, worker",
+         RETURNING sweep_id, point_id, realization, attempt, worker,
+                   (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
     .bind(now)
     .bind(job)
@@ -215,8 +207,13 @@ pub async fn complete(
         });
     };
     let sweep: i64 = row.get("sweep_id");
+    let seed: i64 = row.get("seed");
+    let realization: i64 = row.get("realization");
+    if summary.seed != seed as u64 || summary.realization != realization as u64 {
+        return Ok(Ok(Completed::WrongJob(seed as u64, realization as u64)));
+    }
     let c = &summary.cracks;
-    let result_id: i64 = sqlx::query_scalar(
+    sqlx::query(
         "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
              peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
              crack_initiation_mpa, crack_damage_mpa,
@@ -224,16 +221,15 @@ pub async fn complete(
              homophase_mode_i, homophase_mode_ii, homophase_mixed,
              interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
              grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
-             energy_balance_error, stopped_because, created_at)
-         VALUES (?1, ?2, ?3, (SELECT seed FROM sweeps WHERE id = ?2), ?4, ?5, ?6,
-             ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22,
-             ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31)
-         RETURNING id",
+             energy_balance_error, stopped_because, created_at, summary, curve)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
+             ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34)",
     )
     .bind(job)
     .bind(sweep)
     .bind(row.get::<i64, _>("point_id"))
-    .bind(row.get::<i64, _>("realization"))
+    .bind(seed)
+    .bind(realization)
     .bind(row.get::<i64, _>("attempt"))
     .bind(row.get::<Option<String>, _>("worker"))
     .bind(summary.peak_stress_mpa)
@@ -261,30 +257,31 @@ pub async fn complete(
     .bind(summary.energy.balance_error)
     .bind(&summary.stopped_because)
     .bind(now)
-    .fetch_one(&mut *conn)
+    .bind(summary_json)
+    .bind(curve)
+    .execute(&mut *conn)
     .await?;
-    sqlx::query("INSERT INTO result_documents (result_id, summary, curve) VALUES (?1, ?2, ?3)")
-        .bind(result_id)
-        .bind(summary_json)
-        .bind(curve)
-        .execute(&mut *conn)
-        .await?;
     Ok(Ok(Completed::Stored(sweep)))
 }
 
-/// The (seed, realization) a job's summary must carry.
-pub async fn job_identity(
+/// Record that workers were seen: `(name, last seen, claims granted since the last flush)`.
+pub async fn record_workers(
     conn: &mut SqliteConnection,
-    job: i64,
-) -> Result<Option<(u64, u64)>, sqlx::Error> {
-    let row: Option<(i64, i64)> = sqlx::query_as(
-        "SELECT s.seed, j.realization FROM jobs j JOIN sweeps s ON s.id = j.sweep_id
-         WHERE j.id = ?1",
-    )
-    .bind(job)
-    .fetch_optional(&mut *conn)
-    .await?;
-    Ok(row.map(|(s, r)| (s as u64, r as u64)))
+    seen: &[(String, i64, u64)],
+) -> Result<(), sqlx::Error> {
+    for (name, last_seen, claims) in seen {
+        sqlx::query(
+            "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, ?3)
+             ON CONFLICT (name) DO UPDATE SET last_seen = MAX(last_seen, excluded.last_seen),
+                                              claims = claims + excluded.claims",
+        )
+        .bind(name)
+        .bind(last_seen)
+        .bind(*claims as i64)
+        .execute(&mut *conn)
+        .await?;
+    }
+    Ok(())
 }
 
 /// A worker gives up on its lease. Retryable failures go back to the queue at once with

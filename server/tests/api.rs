@@ -343,6 +343,8 @@ async fn operations_endpoints_answer() {
     s.submit(&sweep_body(&[4.0], 2)).await;
     let lease = s.claim("w").await.unwrap();
     s.result(&lease, 100.0).await;
+    // Workers are recorded by the reaper's next pass (every 50 ms here).
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
     let m = s
         .http
         .get(s.url("/metrics"))
@@ -356,6 +358,8 @@ async fn operations_endpoints_answer() {
     assert!(m.contains("grainfrac_jobs{state=\"succeeded\"} 1"), "{m}");
     assert!(m.contains("grainfrac_results_total 1"), "{m}");
     assert!(m.contains("grainfrac_lease_expiries_total 0"), "{m}");
+    assert!(m.contains("grainfrac_workers_seen 1"), "{m}");
+    assert!(m.contains("grainfrac_active_leases 0"), "{m}");
     let doc = s.get_json("/openapi.json").await;
     assert!(
         doc["paths"]["/api/v1/jobs/claim"]["post"].is_object(),

@@ -68,6 +68,7 @@ pub async fn claim(
     let mut tx = state.db.begin_write().await?;
     let lease = queue::claim(&mut tx, &state.queue, &req.worker, &token, now).await?;
     tx.commit().await?;
+    state.worker_seen(&req.worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
     };
@@ -165,21 +166,6 @@ pub async fn result(
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
     let mut tx = state.db.begin_write().await?;
-    match queue::job_identity(&mut tx, job).await? {
-        None => return Err(refused(job, Refusal::NotFound)),
-        Some((seed, realization)) => {
-            if s.seed != seed || s.realization != realization {
-                return Err(AppError::invalid(
-                    "wrong_result",
-                    "summary.realization",
-                    format!(
-                        "job {job} is seed {seed}, realization {realization}; the summary is seed {}, realization {}",
-                        s.seed, s.realization
-                    ),
-                ));
-            }
-        }
-    }
     let r = queue::complete(
         &mut tx,
         job,
@@ -190,6 +176,18 @@ pub async fn result(
         now,
     )
     .await?;
+    if let Ok(Completed::WrongJob(seed, realization)) = r {
+        tx.rollback().await?;
+        return Err(AppError::invalid(
+            "wrong_result",
+            "summary.realization",
+            format!(
+                "job {job} is seed {seed}, realization {realization}; the summary is seed {}, \
+                 realization {}",
+                s.seed, s.realization
+            ),
+        ));
+    }
     tx.commit().await?;
     let stored = match r.map_err(|e| refused(job, e))? {
         Completed::Stored(sweep) => {
@@ -197,7 +195,7 @@ pub async fn result(
             state.metrics.result_stored(now);
             true
         }
-        Completed::Repeat => false,
+        Completed::Repeat | Completed::WrongJob(..) => false,
     };
     Ok(Json(ResultResponse { stored }))
 }

@@ -521,14 +521,12 @@ pub async fn curve(
             )));
         }
     };
-    let curve: Option<Option<String>> = sqlx::query_scalar(
-        "SELECT d.curve FROM results r JOIN result_documents d ON d.result_id = r.id
-         WHERE r.sweep_id = ?1 AND r.job_id = ?2",
-    )
-    .bind(id)
-    .bind(job)
-    .fetch_optional(&state.db.reader)
-    .await?;
+    let curve: Option<Option<String>> =
+        sqlx::query_scalar("SELECT curve FROM results WHERE sweep_id = ?1 AND job_id = ?2")
+            .bind(id)
+            .bind(job)
+            .fetch_optional(&state.db.reader)
+            .await?;
     let text = curve.flatten().ok_or_else(|| {
         AppError::NotFound(format!("no curve stored for job {job} of sweep {id}"))
     })?;

@@ -95,15 +95,44 @@ CREATE TABLE results (
     curve                 TEXT                -- curve.csv text
 );
 
--- Statistics scan one sweep's results point by point from this index alone (it covers every
--- column they read), with peak stress already sorted within each point.
-CREATE INDEX results_stats ON results
-    (sweep_id, point_id, peak_stress_mpa, youngs_modulus_gpa, poisson_ratio,
-     intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
-     homophase_mode_i, homophase_mode_ii, homophase_mixed,
-     interphase_mode_i, interphase_mode_ii, interphase_mixed);
+-- The export lists one sweep's results by job.
+CREATE INDEX results_sweep ON results (sweep_id, job_id);
 -- Recent result rate of a sweep (its ETA).
 CREATE INDEX results_recent ON results (sweep_id, created_at);
+
+-- Running per-point aggregates, maintained by SQL in each result's transaction, so statistics
+-- read one row per point instead of every result: count, sums, sums of squares, extremes and
+-- crack sums, plus every value as little-endian f64 bytes for order statistics and the Weibull fit.
+CREATE TABLE point_stats (
+    point_id            INTEGER PRIMARY KEY REFERENCES points(id) ON DELETE CASCADE,
+    sweep_id            INTEGER NOT NULL REFERENCES sweeps(id) ON DELETE CASCADE,
+    n                   INTEGER NOT NULL,
+    peak_sum            REAL NOT NULL,
+    peak_sum_sq         REAL NOT NULL,
+    peak_min            REAL NOT NULL,
+    peak_max            REAL NOT NULL,
+    e_sum               REAL NOT NULL,
+    e_sum_sq            REAL NOT NULL,
+    e_min               REAL NOT NULL,
+    e_max               REAL NOT NULL,
+    nu_sum              REAL NOT NULL,
+    nu_sum_sq           REAL NOT NULL,
+    nu_min              REAL NOT NULL,
+    nu_max              REAL NOT NULL,
+    intraphase_mode_i   INTEGER NOT NULL,
+    intraphase_mode_ii  INTEGER NOT NULL,
+    intraphase_mixed    INTEGER NOT NULL,
+    homophase_mode_i    INTEGER NOT NULL,
+    homophase_mode_ii   INTEGER NOT NULL,
+    homophase_mixed     INTEGER NOT NULL,
+    interphase_mode_i   INTEGER NOT NULL,
+    interphase_mode_ii  INTEGER NOT NULL,
+    interphase_mixed    INTEGER NOT NULL,
+    peak_values         BLOB NOT NULL,
+    e_values            BLOB NOT NULL,
+    nu_values           BLOB NOT NULL
+);
+CREATE INDEX point_stats_sweep ON point_stats (sweep_id);
 
 CREATE TABLE workers (
     name        TEXT PRIMARY KEY,

@@ -61,8 +61,45 @@ async fn pairs_per_second(clients: usize, jobs: usize) -> f64 {
     done as f64 / secs
 }
 
-/// Build a sweep of `points × realizations` results directly in SQL; its id.
-async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
+/// Pairs per second calling the queue functions directly (no HTTP), one task, `jobs` jobs.
+async fn direct_pairs_per_second(jobs: usize) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let db = Db::open(&dir.path().join("direct.sqlite"), 1)
+        .await
+        .unwrap();
+    let id = big_sweep_empty(&db, 100, (jobs / 100) as u32).await;
+    let cfg = grainfrac_server::queue::QueueConfig::default();
+    let t0 = Instant::now();
+    let mut n = 0;
+    loop {
+        let now = grainfrac_server::db::now_ms();
+        let token = grainfrac_server::queue::new_token();
+        let mut tx = db.begin_write().await.unwrap();
+        let lease = grainfrac_server::queue::claim(&mut tx, &cfg, "direct", &token, now)
+            .await
+            .unwrap();
+        tx.commit().await.unwrap();
+        let Some(lease) = lease else { break };
+        let r = lease.scene["realization"].as_u64().unwrap();
+        let summary = common::summary(1, r, 100.0, 60.0, 0.25);
+        let text = serde_json::to_string(&summary).unwrap();
+        let mut tx = db.begin_write().await.unwrap();
+        let done = grainfrac_server::queue::complete(
+            &mut tx, lease.job, &token, &summary, &text, None, now,
+        )
+        .await
+        .unwrap();
+        assert!(matches!(done, Ok(grainfrac_server::queue::Completed::Stored(s)) if s == id));
+        tx.commit().await.unwrap();
+        n += 1;
+    }
+    let rate = n as f64 / t0.elapsed().as_secs_f64();
+    db.close().await;
+    rate
+}
+
+/// A sweep of `points × realizations` queued jobs; its id.
+async fn big_sweep_empty(db: &Db, points: usize, realizations: u32) -> i64 {
     let base = expand::base_scene(&granite()).unwrap();
     let values: Vec<serde_json::Value> =
         (0..points).map(|i| json!(2.0 + i as f64 * 0.01)).collect();
@@ -92,6 +129,14 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
     )
     .await
     .unwrap();
+    tx.commit().await.unwrap();
+    id
+}
+
+/// Build a sweep of `points × realizations` results directly in SQL; its id.
+async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
+    let id = big_sweep_empty(db, points, realizations).await;
+    let mut tx = db.begin_write().await.unwrap();
     // Pseudo-random but plausible scalars, all computed inside SQLite.
     sqlx::query(
         "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
@@ -100,14 +145,14 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
              homophase_mode_i, homophase_mode_ii, homophase_mixed,
              interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
              grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
-             energy_balance_error, stopped_because, created_at)
+             energy_balance_error, stopped_because, created_at, summary)
          SELECT id, sweep_id, point_id, 1, realization, 1, 'bench',
              150.0 + (abs(random()) % 100000) / 1000.0, 55.0 + (abs(random()) % 10000) / 1000.0,
              0.2 + (abs(random()) % 1000) / 10000.0, 0.003,
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50, 0,
-             160, 14000, 20500, 300000, 25.0, 1.7e8, 0.004, 'post_peak_drop', 0
+             160, 14000, 20500, 300000, 25.0, 1.7e8, 0.004, 'post_peak_drop', 0, '{}'
          FROM jobs WHERE sweep_id = ?1",
     )
     .bind(id)
@@ -117,6 +162,10 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
     sqlx::query("UPDATE jobs SET state = 'succeeded' WHERE sweep_id = ?1")
         .bind(id)
         .execute(&mut *tx)
+        .await
+        .unwrap();
+    // The per-point aggregates the server keeps up to date result by result.
+    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
         .await
         .unwrap();
     tx.commit().await.unwrap();
@@ -149,6 +198,12 @@ async fn main() {
         }
         println!("| {clients:>7} | {jobs:>12} | {m:>32.0} |");
     }
+
+    let mut direct = Vec::new();
+    for _ in 0..runs {
+        direct.push(direct_pairs_per_second(5_000).await);
+    }
+    println!("| direct (no HTTP) | 5000 | {:>32.0} |", median(direct));
 
     let total: usize = std::env::var("GRAINFRAC_BENCH_RESULTS")
         .ok()

@@ -261,7 +261,76 @@ pub async fn complete(
     .bind(curve)
     .execute(&mut *conn)
     .await?;
+    add_to_point_stats(conn, sweep, row.get("point_id"), summary).await?;
     Ok(Ok(Completed::Stored(sweep)))
+}
+
+/// Fold one result into its point's running aggregates (one UPSERT). Values are appended as
+/// little-endian f64 bytes; `||` joins the bytes as text and the CAST keeps them a BLOB.
+async fn add_to_point_stats(
+    conn: &mut SqliteConnection,
+    sweep: i64,
+    point: i64,
+    summary: &Summary,
+) -> Result<(), sqlx::Error> {
+    let c = &summary.cracks;
+    sqlx::query(
+        "INSERT INTO point_stats (point_id, sweep_id, n,
+             peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
+             nu_sum, nu_sum_sq, nu_min, nu_max,
+             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+             homophase_mode_i, homophase_mode_ii, homophase_mixed,
+             interphase_mode_i, interphase_mode_ii, interphase_mixed,
+             peak_values, e_values, nu_values)
+         VALUES (?1, ?2, 1, ?3, ?3 * ?3, ?3, ?3, ?4, ?4 * ?4, ?4, ?4, ?5, ?5 * ?5, ?5, ?5,
+             ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)
+         ON CONFLICT (point_id) DO UPDATE SET
+             n = n + 1,
+             peak_sum = peak_sum + excluded.peak_sum,
+             peak_sum_sq = peak_sum_sq + excluded.peak_sum_sq,
+             peak_min = MIN(peak_min, excluded.peak_min),
+             peak_max = MAX(peak_max, excluded.peak_max),
+             e_sum = e_sum + excluded.e_sum,
+             e_sum_sq = e_sum_sq + excluded.e_sum_sq,
+             e_min = MIN(e_min, excluded.e_min),
+             e_max = MAX(e_max, excluded.e_max),
+             nu_sum = nu_sum + excluded.nu_sum,
+             nu_sum_sq = nu_sum_sq + excluded.nu_sum_sq,
+             nu_min = MIN(nu_min, excluded.nu_min),
+             nu_max = MAX(nu_max, excluded.nu_max),
+             intraphase_mode_i = intraphase_mode_i + excluded.intraphase_mode_i,
+             intraphase_mode_ii = intraphase_mode_ii + excluded.intraphase_mode_ii,
+             intraphase_mixed = intraphase_mixed + excluded.intraphase_mixed,
+             homophase_mode_i = homophase_mode_i + excluded.homophase_mode_i,
+             homophase_mode_ii = homophase_mode_ii + excluded.homophase_mode_ii,
+             homophase_mixed = homophase_mixed + excluded.homophase_mixed,
+             interphase_mode_i = interphase_mode_i + excluded.interphase_mode_i,
+             interphase_mode_ii = interphase_mode_ii + excluded.interphase_mode_ii,
+             interphase_mixed = interphase_mixed + excluded.interphase_mixed,
+             peak_values = CAST(peak_values || excluded.peak_values AS BLOB),
+             e_values = CAST(e_values || excluded.e_values AS BLOB),
+             nu_values = CAST(nu_values || excluded.nu_values AS BLOB)",
+    )
+    .bind(point)
+    .bind(sweep)
+    .bind(summary.peak_stress_mpa)
+    .bind(summary.youngs_modulus_gpa)
+    .bind(summary.poisson_ratio)
+    .bind(c.intraphase.mode_i as i64)
+    .bind(c.intraphase.mode_ii as i64)
+    .bind(c.intraphase.mixed as i64)
+    .bind(c.homophase.mode_i as i64)
+    .bind(c.homophase.mode_ii as i64)
+    .bind(c.homophase.mixed as i64)
+    .bind(c.interphase.mode_i as i64)
+    .bind(c.interphase.mode_ii as i64)
+    .bind(c.interphase.mixed as i64)
+    .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
+    .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
+    .bind(summary.poisson_ratio.to_le_bytes().to_vec())
+    .execute(&mut *conn)
+    .await?;
+    Ok(())
 }
 
 /// Record that workers were seen: `(name, last seen, claims granted since the last flush)`.

@@ -56,6 +56,25 @@ pub fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
     Some(sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo]))
 }
 
+/// Percentiles `ps` of unsorted values by the same rule as [`percentile_sorted`], using
+/// selection (O(n) each) instead of a full sort. Reorders `values`.
+pub fn percentiles_select(values: &mut [f64], ps: &[f64]) -> Vec<Option<f64>> {
+    let n = values.len();
+    ps.iter()
+        .map(|&p| {
+            if n == 0 {
+                return None;
+            }
+            let h = (n - 1) as f64 * p;
+            let lo = h.floor() as usize;
+            let (_, &mut a, right) = values.select_nth_unstable_by(lo, f64::total_cmp);
+            let b = right.iter().copied().fold(f64::INFINITY, f64::min);
+            let b = if b.is_finite() { b } else { a };
+            Some(a + (h - lo as f64) * (b - a))
+        })
+        .collect()
+}
+
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9).
 fn ln_gamma(x: f64) -> f64 {
     const C: [f64; 9] = [
@@ -197,16 +216,12 @@ pub fn weibull_mle(xs: &[f64]) -> Option<WeibullFit> {
         let dv = (s2 * s0 - s1 * s1) / (s0 * s0) + 1.0 / (k * k);
         (v, dv)
     };
+    // Newton from the moment estimate k₀ = π / (σ_ln √6); every evaluation also narrows a
+    // bracket [lo, hi] around the root, and a step leaving it becomes a bisection (or a
+    // doubling while no upper bound is known).
     let mut k = std::f64::consts::PI / (6.0 * var_ln).sqrt();
-    // Bracket the root: g < 0 at lo, g > 0 at hi.
-    let (mut lo, mut hi) = (k, k);
-    while g(lo).0 > 0.0 {
-        lo /= 2.0;
-    }
-    while g(hi).0 < 0.0 {
-        hi *= 2.0;
-    }
-    for _ in 0..100 {
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    for _ in 0..200 {
         let (v, dv) = g(k);
         if v < 0.0 {
             lo = k;
@@ -215,9 +230,13 @@ pub fn weibull_mle(xs: &[f64]) -> Option<WeibullFit> {
         }
         let mut next = k - v / dv;
         if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
+            next = if hi.is_finite() {
+                0.5 * (lo + hi)
+            } else {
+                2.0 * k
+            };
         }
-        if (next - k).abs() < 1e-12 * k {
+        if (next - k).abs() <= 1e-12 * k {
             k = next;
             break;
         }
@@ -253,18 +272,19 @@ pub struct Describe {
     pub max: Option<f64>,
 }
 
-/// Describe a sample from its SQL sums and its values sorted ascending.
-pub fn describe(sums: &Sums, sorted: &[f64]) -> Describe {
+/// Describe a sample from its SQL sums and its values (in any order; reordered).
+pub fn describe(sums: &Sums, values: &mut [f64]) -> Describe {
     let some = sums.n > 0;
+    let q = percentiles_select(values, &[0.05, 0.5, 0.95]);
     Describe {
         n: sums.n,
         mean: some.then(|| sums.mean()),
         sd: sums.sd(),
         ci95: mean_ci95(sums).map(|(a, b)| [a, b]),
         min: some.then_some(sums.min),
-        p05: percentile_sorted(sorted, 0.05),
-        median: percentile_sorted(sorted, 0.5),
-        p95: percentile_sorted(sorted, 0.95),
+        p05: q[0],
+        median: q[1],
+        p95: q[2],
         max: some.then_some(sums.max),
     }
 }
@@ -295,6 +315,31 @@ mod tests {
         assert_eq!(percentile_sorted(&v, 0.5), Some(3.0));
         assert!((percentile_sorted(&v, 0.05).unwrap() - 1.2).abs() < 1e-12);
         assert!((percentile_sorted(&v, 0.95).unwrap() - 4.8).abs() < 1e-12);
+    }
+
+    #[test]
+    fn selection_percentiles_equal_sorted_ones() {
+        let mut rng = 12345u64;
+        let mut v: Vec<f64> = (0..101)
+            .map(|_| {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (rng >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect();
+        let mut sorted = v.clone();
+        sorted.sort_by(f64::total_cmp);
+        let ps = [0.0, 0.05, 0.3, 0.5, 0.95, 1.0];
+        let got = percentiles_select(&mut v, &ps);
+        for (p, g) in ps.iter().zip(got) {
+            assert_eq!(g, percentile_sorted(&sorted, *p), "p = {p}");
+        }
+        assert_eq!(
+            percentiles_select(&mut [7.0], &[0.05, 0.95]),
+            vec![Some(7.0), Some(7.0)]
+        );
+        assert_eq!(percentiles_select(&mut [], &[0.5]), vec![None]);
     }
 
     #[test]

@@ -49,6 +49,24 @@ fn weibull_grid(xs: &[f64]) -> (f64, f64) {
     (best.1, best.2)
 }
 
+/// Recursive equality, numbers to a relative 1e-12.
+fn same_within(a: &Value, b: &Value) {
+    match (a, b) {
+        (Value::Number(_), Value::Number(y)) => approx(a, y.as_f64().unwrap(), 1e-12),
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).for_each(|(p, q)| same_within(p, q));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.len(), y.len(), "{a} vs {b}");
+            for (k, v) in x {
+                same_within(v, &y[k]);
+            }
+        }
+        _ => assert_eq!(a, b),
+    }
+}
+
 #[tokio::test]
 async fn stats_match_independent_computations() {
     let s = TestServer::start(|_| {}).await;
@@ -155,5 +173,28 @@ async fn stats_match_independent_computations() {
     assert!(p1["peak_stress_mpa"]["sd"].is_null());
     assert!(p1["peak_stress_mpa"]["ci95"].is_null());
     assert!(p1["weibull"].is_null());
+
+    // The per-point aggregates kept result by result equal a rebuild from the results rows.
+    let db = grainfrac_server::Db::open(&s.dir.path().join("test.sqlite"), 1)
+        .await
+        .unwrap();
+    let incremental = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+        .await
+        .unwrap();
+    let mut tx = db.begin_write().await.unwrap();
+    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+        .await
+        .unwrap();
+    tx.commit().await.unwrap();
+    let rebuilt = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+        .await
+        .unwrap();
+    // Equal up to the order of floating-point summation.
+    same_within(
+        &serde_json::to_value(&incremental).unwrap(),
+        &serde_json::to_value(&rebuilt).unwrap(),
+    );
+    same_within(&serde_json::to_value(&rebuilt).unwrap(), &stats);
+    db.close().await;
     s.stop().await;
 }

@@ -351,16 +351,25 @@ pub struct StatsResponse {
 
 fn sums(r: &sqlx::sqlite::SqliteRow, at: usize) -> Sums {
     Sums {
-        n: r.get::<i64, _>(1) as u64,
-        sum: r.get::<Option<f64>, _>(at).unwrap_or(0.0),
-        sum_sq: r.get::<Option<f64>, _>(at + 1).unwrap_or(0.0),
-        min: r.get::<Option<f64>, _>(at + 2).unwrap_or(f64::NAN),
-        max: r.get::<Option<f64>, _>(at + 3).unwrap_or(f64::NAN),
+        n: r.get::<i64, _>("n") as u64,
+        sum: r.get(at),
+        sum_sq: r.get(at + 1),
+        min: r.get(at + 2),
+        max: r.get(at + 3),
     }
 }
 
-/// Compute a sweep's statistics: moments, extremes and crack sums in SQL (index-only scan),
-/// order statistics and the Weibull fit in Rust.
+/// Decode little-endian f64 bytes.
+fn f64s(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+/// Compute a sweep's statistics. Count, sums, sums of squares, extremes and crack sums are
+/// SQL's (maintained per point in `point_stats` by each result's transaction); order
+/// statistics and the Weibull fit are Rust's, over the point's values.
 pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsResponse> {
     let axes = sweep_axes(pool, id).await?;
     let points: Vec<(i64, i64, String)> =
@@ -368,45 +377,32 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
             .bind(id)
             .fetch_all(pool)
             .await?;
-    let agg = sqlx::query(
-        "SELECT point_id, COUNT(*),
-                SUM(peak_stress_mpa), SUM(peak_stress_mpa * peak_stress_mpa),
-                MIN(peak_stress_mpa), MAX(peak_stress_mpa),
-                SUM(youngs_modulus_gpa), SUM(youngs_modulus_gpa * youngs_modulus_gpa),
-                MIN(youngs_modulus_gpa), MAX(youngs_modulus_gpa),
-                SUM(poisson_ratio), SUM(poisson_ratio * poisson_ratio),
-                MIN(poisson_ratio), MAX(poisson_ratio),
-                SUM(intraphase_mode_i), SUM(intraphase_mode_ii), SUM(intraphase_mixed),
-                SUM(homophase_mode_i), SUM(homophase_mode_ii), SUM(homophase_mixed),
-                SUM(interphase_mode_i), SUM(interphase_mode_ii), SUM(interphase_mixed)
-         FROM results INDEXED BY results_stats WHERE sweep_id = ?1 GROUP BY point_id",
+    let rows = sqlx::query(
+        "SELECT point_id, n, peak_sum, peak_sum_sq, peak_min, peak_max,
+                e_sum, e_sum_sq, e_min, e_max, nu_sum, nu_sum_sq, nu_min, nu_max,
+                intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+                homophase_mode_i, homophase_mode_ii, homophase_mixed,
+                interphase_mode_i, interphase_mode_ii, interphase_mixed,
+                peak_values, e_values, nu_values
+         FROM point_stats WHERE sweep_id = ?1",
     )
     .bind(id)
     .fetch_all(pool)
     .await?;
-    let mut by_point: HashMap<i64, (Sums, Sums, Sums, CrackRow)> = HashMap::new();
-    for r in &agg {
-        by_point.insert(
-            r.get(0),
-            (sums(r, 2), sums(r, 6), sums(r, 10), crack_row(r, 14)),
-        );
-    }
-    // Values for order statistics; peak stress arrives sorted within each point (index order).
-    let values: Vec<(i64, f64, f64, f64)> = sqlx::query_as(
-        "SELECT point_id, peak_stress_mpa, youngs_modulus_gpa, poisson_ratio
-         FROM results INDEXED BY results_stats WHERE sweep_id = ?1
-         ORDER BY point_id, peak_stress_mpa",
-    )
-    .bind(id)
-    .fetch_all(pool)
-    .await?;
-    let mut samples: HashMap<i64, [Vec<f64>; 3]> = HashMap::new();
-    for (p, a, b, c) in values {
-        let e = samples.entry(p).or_default();
-        e[0].push(a);
-        e[1].push(b);
-        e[2].push(c);
-    }
+    // The numerics are CPU work: off the async runtime.
+    tokio::task::spawn_blocking(move || assemble(id, axes, points, &rows))
+        .await
+        .map_err(|e| AppError::Internal(format!("stats task: {e}")))?
+}
+
+fn assemble(
+    id: i64,
+    axes: Vec<String>,
+    points: Vec<(i64, i64, String)>,
+    rows: &[sqlx::sqlite::SqliteRow],
+) -> AppResult<StatsResponse> {
+    let by_point: HashMap<i64, &sqlx::sqlite::SqliteRow> =
+        rows.iter().map(|r| (r.get::<i64, _>(0), r)).collect();
     let empty = Sums {
         n: 0,
         sum: 0.0,
@@ -416,14 +412,26 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
     };
     let mut out = Vec::with_capacity(points.len());
     for (pid, idx, params) in points {
-        let (sp, se, sn, cracks) =
-            by_point
-                .remove(&pid)
-                .unwrap_or((empty, empty, empty, CrackRow::default()));
-        let [mut peak, mut e, mut nu] = samples.remove(&pid).unwrap_or_default();
-        peak.sort_by(f64::total_cmp); // already sorted; cheap to make sure
-        e.sort_by(f64::total_cmp);
-        nu.sort_by(f64::total_cmp);
+        let (sp, se, sn, cracks, mut peak, mut e, mut nu) = match by_point.get(&pid) {
+            Some(r) => (
+                sums(r, 2),
+                sums(r, 6),
+                sums(r, 10),
+                crack_row(r, 14),
+                f64s(r.get::<&[u8], _>(23)),
+                f64s(r.get::<&[u8], _>(24)),
+                f64s(r.get::<&[u8], _>(25)),
+            ),
+            None => (
+                empty,
+                empty,
+                empty,
+                CrackRow::default(),
+                vec![],
+                vec![],
+                vec![],
+            ),
+        };
         let fractions = (cracks.total > 0).then(|| {
             let t = cracks.total as f64;
             let kinds = [
@@ -446,19 +454,20 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
                 .collect(),
             }
         });
+        let weibull = stats::weibull_mle(&peak).map(|w| WeibullOut {
+            modulus: w.modulus,
+            scale_mpa: w.scale,
+        });
         out.push(PointStats {
             point: pid,
             index: idx,
             params: serde_json::from_str(&params)
                 .map_err(|e| AppError::Internal(format!("point {pid} params: {e}")))?,
             n: sp.n,
-            peak_stress_mpa: stats::describe(&sp, &peak),
-            youngs_modulus_gpa: stats::describe(&se, &e),
-            poisson_ratio: stats::describe(&sn, &nu),
-            weibull: stats::weibull_mle(&peak).map(|w| WeibullOut {
-                modulus: w.modulus,
-                scale_mpa: w.scale,
-            }),
+            peak_stress_mpa: stats::describe(&sp, &mut peak),
+            youngs_modulus_gpa: stats::describe(&se, &mut e),
+            poisson_ratio: stats::describe(&sn, &mut nu),
+            weibull,
             cracks,
             cracks_per_realization: (sp.n > 0).then(|| cracks.total as f64 / sp.n as f64),
             crack_fractions: fractions,
@@ -469,6 +478,64 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
         axes,
         points: out,
     })
+}
+
+/// Rebuild the per-point aggregates of a sweep from its results rows (inside the caller's
+/// write transaction): for repairs, and for loading results written by other means.
+pub async fn rebuild_point_stats(
+    conn: &mut sqlx::SqliteConnection,
+    sweep: i64,
+) -> Result<(), sqlx::Error> {
+    sqlx::query("DELETE FROM point_stats WHERE sweep_id = ?1")
+        .bind(sweep)
+        .execute(&mut *conn)
+        .await?;
+    // Counts, sums, extremes and crack sums are SQL's; the value lists are appended below.
+    sqlx::query(
+        "INSERT INTO point_stats
+         SELECT point_id, sweep_id, COUNT(*),
+                SUM(peak_stress_mpa), SUM(peak_stress_mpa * peak_stress_mpa),
+                MIN(peak_stress_mpa), MAX(peak_stress_mpa),
+                SUM(youngs_modulus_gpa), SUM(youngs_modulus_gpa * youngs_modulus_gpa),
+                MIN(youngs_modulus_gpa), MAX(youngs_modulus_gpa),
+                SUM(poisson_ratio), SUM(poisson_ratio * poisson_ratio),
+                MIN(poisson_ratio), MAX(poisson_ratio),
+                SUM(intraphase_mode_i), SUM(intraphase_mode_ii), SUM(intraphase_mixed),
+                SUM(homophase_mode_i), SUM(homophase_mode_ii), SUM(homophase_mixed),
+                SUM(interphase_mode_i), SUM(interphase_mode_ii), SUM(interphase_mixed),
+                x'', x'', x''
+         FROM results WHERE sweep_id = ?1 GROUP BY point_id",
+    )
+    .bind(sweep)
+    .execute(&mut *conn)
+    .await?;
+    let values: Vec<(i64, f64, f64, f64)> = sqlx::query_as(
+        "SELECT point_id, peak_stress_mpa, youngs_modulus_gpa, poisson_ratio
+         FROM results WHERE sweep_id = ?1 ORDER BY id",
+    )
+    .bind(sweep)
+    .fetch_all(&mut *conn)
+    .await?;
+    let mut lists: HashMap<i64, [Vec<u8>; 3]> = HashMap::new();
+    for (p, a, b, c) in values {
+        let l = lists.entry(p).or_default();
+        l[0].extend_from_slice(&a.to_le_bytes());
+        l[1].extend_from_slice(&b.to_le_bytes());
+        l[2].extend_from_slice(&c.to_le_bytes());
+    }
+    for (p, [a, b, c]) in lists {
+        sqlx::query(
+            "UPDATE point_stats SET peak_values = ?1, e_values = ?2, nu_values = ?3
+             WHERE point_id = ?4",
+        )
+        .bind(a)
+        .bind(b)
+        .bind(c)
+        .bind(p)
+        .execute(&mut *conn)
+        .await?;
+    }
+    Ok(())
 }
 
 /// Per-point statistics of peak stress, E and ν, the Weibull fit and crack composition.

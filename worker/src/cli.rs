@@ -21,6 +21,21 @@ pub struct Cli {
 pub enum Command {
     /// Grains and mesh only: write DIR/mesh.json (statistics) and DIR/specimen.svg.
     Mesh(MeshArgs),
+    /// One realization of a lab test: DIR/summary.json, curve.csv, specimen.svg (+ result.h5).
+    Run(RunArgs),
+}
+
+/// Arguments of `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scene (JSON, "version": 1).
+    pub scene: PathBuf,
+    /// Output directory (created; not touched when the scene is rejected).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Solver threads (results are bit-identical for any count).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// Arguments of `mesh`.

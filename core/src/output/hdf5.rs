@@ -1,0 +1,159 @@
+//! `result.h5` in the SPEC layout, `grainfrac_layout = 1` (SPEC.md "HDF5"):
+//!
+//! ```text
+//! /                      attributes grainfrac_layout (u32 = 1), scene (JSON), core_version,
+//!                        summary (JSON)
+//! /mesh/nodes            n×2 f64, m, initial positions
+//! /mesh/triangles        e×3 u32 node indices
+//! /mesh/triangle_grain   e u32
+//! /mesh/triangle_phase   e u16
+//! /cohesive/nodes        c×4 u32 [A.P, A.Q, B.P, B.Q]
+//! /cohesive/kind         c u8 (0 intraphase, 1 homophase, 2 interphase)
+//! /cohesive/xdmf_quad    c×4 u32 [A.P, A.Q, B.Q, B.P] (perimeter order, for XDMF)
+//! /curve/<column>        one f64 dataset per curve.csv column
+//! /snapshots/NNNN/       attribute time_s; displacement n×2 f64 (m), stress e×3 f64
+//!                        (σxx σyy σxy, Pa), damage c f64, broken_mode c u8 (0 intact, 1 I,
+//!                        2 II, 3 mixed)
+//! /cracks/               cohesive u32, kind u8, mode u8, time_s f64, x f64, y f64 (initial
+//!                        midpoint of the joint, m), in the order they broke
+//! ```
+
+use std::path::Path;
+
+use h5::types::VarLenUnicode;
+use hdf5_metno as h5;
+use ndarray::ArrayView2;
+
+use crate::labtest::{CURVE_COLUMNS, RunResult};
+use crate::scene::Scene;
+use crate::summary::CORE_VERSION;
+
+/// The layout version written as the root attribute `grainfrac_layout`.
+pub const LAYOUT_VERSION: u32 = 1;
+
+fn put_1d<T: h5::H5Type>(g: &h5::Group, name: &str, data: &[T]) -> h5::Result<()> {
+    g.new_dataset_builder().with_data(data).create(name)?;
+    Ok(())
+}
+
+fn put_2d<T: h5::H5Type + Copy>(
+    g: &h5::Group,
+    name: &str,
+    cols: usize,
+    flat: &[T],
+) -> h5::Result<()> {
+    let view = ArrayView2::from_shape((flat.len() / cols, cols), flat)
+        .map_err(|e| h5::Error::from(e.to_string().as_str()))?;
+    g.new_dataset_builder().with_data(view).create(name)?;
+    Ok(())
+}
+
+fn put_str_attr(loc: &h5::Location, name: &str, value: &str) -> h5::Result<()> {
+    let v: VarLenUnicode = value
+        .parse()
+        .map_err(|_| h5::Error::from("string attribute with a NUL byte"))?;
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)?
+        .write_scalar(&v)?;
+    Ok(())
+}
+
+/// Write `result.h5` for `result` at `path` (overwriting).
+pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Result<()> {
+    let file = h5::File::create(path)?;
+    file.new_attr::<u32>()
+        .create("grainfrac_layout")?
+        .write_scalar(&LAYOUT_VERSION)?;
+    put_str_attr(&file, "scene", &scene.to_value().to_string())?;
+    put_str_attr(&file, "core_version", CORE_VERSION)?;
+    put_str_attr(
+        &file,
+        "summary",
+        &serde_json::to_string(&result.summary).expect("a summary serialises"),
+    )?;
+
+    let mesh = &result.specimen.mesh;
+    let g = file.create_group("mesh")?;
+    let nodes: Vec<f64> = mesh
+        .node_x
+        .iter()
+        .zip(&mesh.node_y)
+        .flat_map(|(x, y)| [*x, *y])
+        .collect();
+    put_2d(&g, "nodes", 2, &nodes)?;
+    let tris: Vec<u32> = (0..3 * mesh.n_triangles() as u32).collect();
+    put_2d(&g, "triangles", 3, &tris)?;
+    put_1d(&g, "triangle_grain", &mesh.tri_grain)?;
+    put_1d(&g, "triangle_phase", &mesh.tri_phase)?;
+
+    let g = file.create_group("cohesive")?;
+    let cn: Vec<u32> = mesh.coh_nodes.iter().flatten().copied().collect();
+    put_2d(&g, "nodes", 4, &cn)?;
+    let quad: Vec<u32> = mesh
+        .coh_nodes
+        .iter()
+        .flat_map(|&[ap, aq, bp, bq]| [ap, aq, bq, bp])
+        .collect();
+    put_2d(&g, "xdmf_quad", 4, &quad)?;
+    let kind: Vec<u8> = mesh.coh_kind.iter().map(|k| *k as u8).collect();
+    put_1d(&g, "kind", &kind)?;
+
+    let g = file.create_group("curve")?;
+    for (k, name) in CURVE_COLUMNS.iter().enumerate() {
+        let col: Vec<f64> = result.curve.points.iter().map(|p| p.values()[k]).collect();
+        put_1d(&g, name, &col)?;
+    }
+
+    let snaps = file.create_group("snapshots")?;
+    for (k, s) in result.snapshots.iter().enumerate() {
+        let g = snaps.create_group(&format!("{k:04}"))?;
+        g.new_attr::<f64>()
+            .create("time_s")?
+            .write_scalar(&s.time_s)?;
+        let d: Vec<f64> = s.ux.iter().zip(&s.uy).flat_map(|(x, y)| [*x, *y]).collect();
+        put_2d(&g, "displacement", 2, &d)?;
+        let st: Vec<f64> = s.stress.iter().flatten().copied().collect();
+        put_2d(&g, "stress", 3, &st)?;
+        put_1d(&g, "damage", &s.damage)?;
+        put_1d(&g, "broken_mode", &s.broken_mode)?;
+    }
+
+    let g = file.create_group("cracks")?;
+    let b = &result.broken;
+    put_1d(
+        &g,
+        "cohesive",
+        &b.iter().map(|j| j.cohesive).collect::<Vec<u32>>(),
+    )?;
+    put_1d(
+        &g,
+        "kind",
+        &b.iter().map(|j| j.kind as u8).collect::<Vec<u8>>(),
+    )?;
+    put_1d(
+        &g,
+        "mode",
+        &b.iter().map(|j| j.mode as u8).collect::<Vec<u8>>(),
+    )?;
+    put_1d(
+        &g,
+        "time_s",
+        &b.iter().map(|j| j.time_s).collect::<Vec<f64>>(),
+    )?;
+    let mid = |j: &crate::solver::BrokenJoint, v: &[f64]| {
+        let [p, q, _, _] = mesh.coh_nodes[j.cohesive as usize];
+        0.5 * (v[p as usize] + v[q as usize])
+    };
+    put_1d(
+        &g,
+        "x",
+        &b.iter().map(|j| mid(j, &mesh.node_x)).collect::<Vec<f64>>(),
+    )?;
+    put_1d(
+        &g,
+        "y",
+        &b.iter().map(|j| mid(j, &mesh.node_y)).collect::<Vec<f64>>(),
+    )?;
+    file.close()?;
+    Ok(())
+}

@@ -366,6 +366,18 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
         stopped_because = summary.stopped_because.as_str(),
         "lab test done"
     );
+    let total = timers.total().as_secs_f64().max(1e-12);
+    let stages: Vec<String> = timers
+        .stages()
+        .iter()
+        .map(|(name, d)| format!("{name} {:.0} %", 100.0 * d.as_secs_f64() / total))
+        .collect();
+    tracing::info!(
+        solver_wall_s = solver_wall,
+        mesh_wall_s,
+        stages = stages.join(", ").as_str(),
+        "where the time went"
+    );
     let mesh = solver.mesh();
     let final_ux = solver
         .x()

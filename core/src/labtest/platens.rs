@@ -5,9 +5,16 @@
 //! (a cosine ramp, [`SpeedProgramme`]); the contact step writes its reaction, which the lab test
 //! reads through a shared [`PlatenReadout`]. The platens' work on the specimen is reported as the
 //! contact model's boundary work, so the energy budget closes with moving platens.
+//!
+//! Platen work: a rigid platen moving from p to p + Δp against nodes frozen at xⁿ does the work
+//! E(p + Δp, xⁿ) − E(p, xⁿ) on the penalty energy E = (p_n/2)∫δ² of the edges it touches (the
+//! nodes' own motion is the contact force's work, inside the solver's budget). Evaluating that
+//! difference exactly, instead of F·Δp, keeps the budget closed from the first touch, where the
+//! energy grows like a high power of the travel and a one-sided sum would lag it.
 
 use std::sync::{Arc, Mutex};
 
+use crate::contact::platen::edge_penetration;
 use crate::contact::{ContactParams, ContactSystem, Platen};
 use crate::solver::{ContactModel, ContactSums};
 use crate::topology::FdemMesh;
@@ -56,6 +63,9 @@ pub struct LabContact {
     time_s: f64,
     pieces: bool,
     readout: Arc<Mutex<PlatenReadout>>,
+    /// Free edges that may touch a platen (node pairs), as the contact system lists them.
+    edges: Vec<(u32, u32)>,
+    penalty_pa: f64,
 }
 
 impl std::fmt::Debug for LabContact {
@@ -89,7 +99,26 @@ impl LabContact {
                 force: vec![[0.0; 2]; n],
                 travel_m: vec![0.0; n],
             })),
+            edges: mesh
+                .boundary_edges
+                .iter()
+                .map(|&(t, k)| (3 * t + k as u32, 3 * t + (k as u32 + 1) % 3))
+                .collect(),
+            penalty_pa: params.penalty_pa,
         }
+    }
+
+    /// Penalty energy (J per m) of the listed edges against a platen at `point`, nodes at x, y.
+    fn platen_energy(&self, normal: [f64; 2], point: [f64; 2], x: &[f64], y: &[f64]) -> f64 {
+        let gap = |i: u32| {
+            let i = i as usize;
+            (x[i] - point[0]) * normal[0] + (y[i] - point[1]) * normal[1]
+        };
+        self.edges
+            .iter()
+            .filter_map(|&(a, b)| edge_penetration(gap(a), gap(b)))
+            .map(|pen| self.penalty_pa * pen.half_sq)
+            .sum()
     }
 
     /// The shared readout (clone the `Arc` before handing the model to the solver).
@@ -102,6 +131,12 @@ impl ContactModel for LabContact {
     fn activate_broken(&mut self, mesh: &FdemMesh, cohesive: usize) {
         if self.pieces {
             self.system.activate_broken(mesh, cohesive);
+            // Both faces become free edges (the same ones the contact system adds).
+            let [ap, _, _, bq] = mesh.coh_nodes[cohesive];
+            let [ta, tb] = mesh.coh_tris[cohesive];
+            for (t, k) in [(ta, ap % 3), (tb, bq % 3)] {
+                self.edges.push((3 * t + k, 3 * t + (k + 1) % 3));
+            }
         }
     }
 
@@ -125,11 +160,14 @@ impl ContactModel for LabContact {
             .system
             .compute(x, y, vx, vy, dt, fx, fy, &mut self.platens);
         let mut work = 0.0;
-        for (i, p) in self.platens.iter_mut().enumerate() {
-            // The platen pushes the specimen with −force and moves at its velocity.
-            work -= (p.force[0] * p.velocity[0] + p.force[1] * p.velocity[1]) * dt;
-            p.point[0] += p.velocity[0] * dt;
-            p.point[1] += p.velocity[1] * dt;
+        for i in 0..self.platens.len() {
+            let p = self.platens[i];
+            let next = [p.point[0] + p.velocity[0] * dt, p.point[1] + p.velocity[1] * dt];
+            if p.velocity != [0.0, 0.0] {
+                work += self.platen_energy(p.normal, next, x, y)
+                    - self.platen_energy(p.normal, p.point, x, y);
+            }
+            self.platens[i].point = next;
             self.travel_m[i] += (p.velocity[0] * p.normal[0] + p.velocity[1] * p.normal[1]) * dt;
         }
         self.time_s += dt;

@@ -32,6 +32,12 @@ pub const CONFINEMENT_HOLD_RAMPS: f64 = 0.5;
 pub const PIECE_FRICTION: f64 = 0.5;
 /// Coulomb friction between a rigid platen and the specimen (lubricated steel on rock).
 pub const PLATEN_FRICTION: f64 = 0.1;
+/// Brazilian seating: the platens start this fraction of the diameter inside the disc's extreme
+/// points. Labs apply a small seating load; here it is tens of newtons per metre (≈ 0.03 % of the
+/// failure load), but it gives the energy budget a physical input from step 0, far above the
+/// round-off energy of the mesh at rest, which the solver's relative instability check would
+/// otherwise compare against while the cosine ramp is still in its first microseconds.
+pub const SEATING_OVERLAP_FRACTION: f64 = 1e-6;
 /// Verlet skin of the contact search as a fraction of the element size.
 pub const CONTACT_SKIN_FRACTION: f64 = 0.1;
 
@@ -217,8 +223,10 @@ impl Frame {
                 let r = 0.5 * length_m;
                 let y_max = mesh.node_y.iter().copied().fold(f64::MIN, f64::max);
                 let y_min = mesh.node_y.iter().copied().fold(f64::MAX, f64::min);
-                let top_platen = Platen::new([0.0, -1.0], [0.0, y_max], PLATEN_FRICTION);
-                let bottom_platen = Platen::new([0.0, 1.0], [0.0, y_min], PLATEN_FRICTION);
+                let seat = SEATING_OVERLAP_FRACTION * length_m;
+                let top_platen = Platen::new([0.0, -1.0], [0.0, y_max - seat], PLATEN_FRICTION);
+                let bottom_platen =
+                    Platen::new([0.0, 1.0], [0.0, y_min + seat], PLATEN_FRICTION);
                 let model = LabContact::new(
                     mesh,
                     contact_params,

@@ -1,0 +1,175 @@
+//! `grainfrac-worker run` through the real binary: the result files, an independent reader of
+//! the HDF5 file (h5dump), thread-count invariance, and bad scenes (exit 2, the field named,
+//! nothing written).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const UCS: &str = include_str!("../../scenes/ucs-granite.json");
+const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
+
+/// A small, fast UCS scene (8 × 16 mm, h = 0.8 mm, platens at 1 m/s).
+fn small(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(UCS).unwrap();
+    v["specimen"] = serde_json::json!({"shape": "rectangle", "width_mm": 8.0, "height_mm": 16.0});
+    v["mesh"]["element_size_mm"] = 0.8.into();
+    v["loading"]["platen_velocity_m_s"] = 1.0.into();
+    edit(&mut v);
+    v.to_string()
+}
+
+/// Run `run` on scene text; returns (exit code, stderr, out dir).
+fn run(dir: &Path, name: &str, scene_text: &str, threads: usize) -> (i32, String, PathBuf) {
+    let scene = dir.join(format!("{name}.json"));
+    std::fs::write(&scene, scene_text).unwrap();
+    let out = dir.join(name);
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .arg("--threads")
+        .arg(threads.to_string())
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap(),
+        String::from_utf8(o.stderr).unwrap(),
+        out,
+    )
+}
+
+fn h5dump(args: &[&str], file: &Path) -> String {
+    let o = Command::new("h5dump")
+        .args(args)
+        .arg(file)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("h5dump is needed to check result.h5 independently ({e}): install hdf5-tools (Debian: apt-get install hdf5-tools)")
+        });
+    assert!(o.status.success(), "h5dump {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+#[test]
+fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = small(|v| {
+        v["output"] = serde_json::json!({"hdf5": true, "snapshots": 4});
+    });
+    let (code, err, out) = run(dir.path(), "ucs", &scene, 1);
+    assert_eq!(code, 0, "{err}");
+
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let summary: grainfrac_core::Summary = serde_json::from_str(&text).unwrap();
+    let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for field in [
+        "version", "test", "seed", "realization", "grains", "triangles", "cohesive_elements",
+        "nodes", "steps", "time_step_s", "wall_s", "element_steps_per_s", "peak_stress_mpa",
+        "strain_at_peak", "youngs_modulus_gpa", "poisson_ratio", "crack_initiation_mpa",
+        "crack_damage_mpa", "cracks", "energy", "stopped_because", "scene", "core_version",
+    ] {
+        assert!(raw.get(field).is_some(), "summary.json lacks {field}");
+    }
+    assert_eq!(summary.stopped_because, "post_peak_drop");
+    assert!(summary.cracks.total > 0);
+    assert_eq!(raw["scene"]["numerics"]["time_step_safety"], 0.3, "defaults echoed");
+
+    let csv = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let peak = rows.iter().map(|r| r[3]).fold(f64::MIN, f64::max);
+    assert_eq!(peak, summary.peak_stress_mpa, "peak = max of curve.csv");
+    assert_eq!(rows.last().unwrap()[4] as u64, summary.cracks.total);
+
+    let svg = std::fs::read_to_string(out.join("specimen.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("stroke-dasharray") || svg.contains("#d62728") || svg.contains("#2ca02c"));
+
+    // Independent reader: h5dump.
+    let h5 = out.join("result.h5");
+    let layout = h5dump(&["-a", "/grainfrac_layout"], &h5);
+    assert!(layout.contains("(0): 1"), "{layout}");
+    let head = h5dump(&["-H"], &h5);
+    for path in [
+        "GROUP \"mesh\"", "DATASET \"nodes\"", "DATASET \"triangles\"", "DATASET \"triangle_grain\"",
+        "DATASET \"triangle_phase\"", "GROUP \"cohesive\"", "DATASET \"kind\"", "GROUP \"curve\"",
+        "DATASET \"axial_stress_mpa\"", "GROUP \"snapshots\"", "GROUP \"0000\"",
+        "DATASET \"displacement\"", "DATASET \"stress\"", "DATASET \"damage\"",
+        "DATASET \"broken_mode\"", "GROUP \"cracks\"", "DATASET \"time_s\"",
+        "ATTRIBUTE \"scene\"", "ATTRIBUTE \"core_version\"",
+    ] {
+        assert!(head.contains(path), "result.h5 lacks {path}");
+    }
+    let n = summary.nodes;
+    assert!(head.contains(&format!("( {n}, 2 )")), "nodes are n×2");
+    let c = summary.cracks.total;
+    let cracks = h5dump(&["-H", "-d", "/cracks/cohesive"], &h5);
+    assert!(cracks.contains(&format!("( {c} )")), "{cracks}");
+    let stress = h5dump(&["-d", "/curve/axial_stress_mpa", "-m", "%.17g"], &h5);
+    assert!(stress.contains(&format!("( {} )", rows.len())), "one value per curve row");
+    let xdmf = std::fs::read_to_string(out.join("result.xdmf")).unwrap();
+    assert!(xdmf.contains("result.h5:/snapshots/0000/displacement"));
+    assert!(xdmf.contains("CollectionType=\"Temporal\""));
+}
+
+#[test]
+fn results_are_identical_for_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = small(|v| v["loading"]["max_axial_strain"] = 0.0006.into());
+    let (a, ea, out_a) = run(dir.path(), "one", &scene, 1);
+    let (b, eb, out_b) = run(dir.path(), "two", &scene, 2);
+    assert_eq!((a, b), (0, 0), "{ea} {eb}");
+    let ca = std::fs::read(out_a.join("curve.csv")).unwrap();
+    let cb = std::fs::read(out_b.join("curve.csv")).unwrap();
+    assert!(ca == cb, "curve.csv differs between 1 and 2 threads");
+    let sa = std::fs::read(out_a.join("specimen.svg")).unwrap();
+    let sb = std::fs::read(out_b.join("specimen.svg")).unwrap();
+    assert!(sa == sb, "specimen.svg differs between 1 and 2 threads");
+}
+
+fn assert_rejected(edit: impl FnOnce(&mut serde_json::Value), field: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, out) = run(dir.path(), "bad", &small(edit), 1);
+    assert_eq!(code, 2, "exit code 2 for a bad scene; stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(field), "the message names {field}: {err}");
+    assert!(!out.exists(), "nothing written for a rejected scene");
+}
+
+#[test]
+fn brazilian_on_a_rectangle_is_rejected_naming_the_shape() {
+    assert_rejected(|v| v["test"]["kind"] = "brazilian".into(), "specimen.shape");
+}
+
+#[test]
+fn negative_confinement_is_rejected_naming_the_field() {
+    assert_rejected(
+        |v| {
+            v["test"]["kind"] = "biaxial".into();
+            v["loading"]["confinement_mpa"] = (-5.0).into();
+        },
+        "loading.confinement_mpa",
+    );
+}
+
+#[test]
+fn zero_platen_speed_is_rejected_naming_the_field() {
+    assert_rejected(
+        |v| v["loading"]["platen_velocity_m_s"] = 0.0.into(),
+        "loading.platen_velocity_m_s",
+    );
+}
+
+#[test]
+fn zero_threads_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, out) = run(dir.path(), "t0", &small(|_| {}), 0);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--threads"));
+    assert!(!out.exists());
+}

@@ -23,6 +23,21 @@ pub enum Command {
     Mesh(MeshArgs),
     /// One realization of a lab test: DIR/summary.json, curve.csv, specimen.svg (+ result.h5).
     Run(RunArgs),
+    /// Speed against error of the numerical knobs: DIR/study.csv, study.md, study.svg.
+    Study(StudyArgs),
+}
+
+/// Arguments of `study`.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    /// The reference scene (JSON, "version": 1).
+    pub scene: PathBuf,
+    /// Output directory (created; not touched when the scene is rejected).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Solver threads.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// Arguments of `run`.
@@ -36,6 +51,9 @@ pub struct RunArgs {
     /// Solver threads (results are bit-identical for any count).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Stop after this many steps (`stopped_because = "max_steps"`): for timing and smoke runs.
+    #[arg(long)]
+    pub max_steps: Option<u64>,
 }
 
 /// Arguments of `mesh`.

@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod mesh_cmd;
 pub mod run_cmd;
+pub mod study_cmd;
 
 use std::process::ExitCode;
 
@@ -48,6 +49,7 @@ pub fn run_cli(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Some(Command::Mesh(args)) => mesh_cmd::run(&args),
         Some(Command::Run(args)) => run_cmd::run(&args),
+        Some(Command::Study(args)) => study_cmd::run(&args),
         None => match cli.pull.server {
             Some(_) => Err(CliError::Failed(
                 "the --server pull loop is not part of this build yet".into(),

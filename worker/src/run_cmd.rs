@@ -31,7 +31,8 @@ pub fn load_scene(path: &std::path::Path) -> Result<Scene, CliError> {
     Ok(Scene::from_json_str(&text)?)
 }
 
-fn init_logging(quiet: bool) {
+/// Log to stderr: `info` by default (`warn` under a progress bar); `RUST_LOG` overrides.
+pub fn init_logging(quiet: bool) {
     let default = if quiet { "warn" } else { "info" };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
@@ -89,6 +90,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     };
     let options = RunOptions {
         progress: Some(Box::new(progress)),
+        max_steps: args.max_steps,
         ..RunOptions::default()
     };
     let result = pool.install(|| run_scene(&scene, options));

@@ -8,12 +8,12 @@ use std::process::Command;
 const UCS: &str = include_str!("../../scenes/ucs-granite.json");
 const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
 
-/// A small, fast UCS scene (8 × 16 mm, h = 0.8 mm, platens at 1 m/s).
+/// A small, fast UCS scene (6 × 12 mm, h = 1 mm, platens at 0.25 m/s).
 fn small(edit: impl FnOnce(&mut serde_json::Value)) -> String {
     let mut v: serde_json::Value = serde_json::from_str(UCS).unwrap();
-    v["specimen"] = serde_json::json!({"shape": "rectangle", "width_mm": 8.0, "height_mm": 16.0});
-    v["mesh"]["element_size_mm"] = 0.8.into();
-    v["loading"]["platen_velocity_m_s"] = 1.0.into();
+    v["specimen"] = serde_json::json!({"shape": "rectangle", "width_mm": 6.0, "height_mm": 12.0});
+    v["mesh"]["element_size_mm"] = 1.0.into();
+    v["loading"]["platen_velocity_m_s"] = 0.25.into();
     edit(&mut v);
     v.to_string()
 }

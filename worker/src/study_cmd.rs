@@ -1,0 +1,322 @@
+//! `grainfrac-worker study SCENE.json --out DIR [--threads N]`: speed against error of the
+//! numerical knobs (PHYSICS.md §6: "mass scaling is allowed only where the speed-vs-error study
+//! shows its cost").
+//!
+//! The scene itself is the **reference** (treat it as the finest, slowest, most accurate set-up
+//! you would trust). Each variant coarsens one knob from the reference, same seed and
+//! realization:
+//!
+//! | axis | variants |
+//! |---|---|
+//! | `mesh.element_size_mm` | ×1.5, ×2 (capped by the scene's size rules) |
+//! | `loading.platen_velocity_m_s` | ×2, ×4 |
+//! | `numerics.time_step_safety` | ×1.5, ×2 (at most 0.9) |
+//! | `numerics.mass_scaling` | ×4, ×16 |
+//! | `numerics.penalty_factor` | ×0.5, ×0.25 |
+//!
+//! For every run: wall time and the relative error against the reference of Young's modulus,
+//! peak stress and crack count. Writes `DIR/study.csv`, `DIR/study.md` (the table),
+//! `DIR/study.svg` (wall time against relative error, one panel per quantity) and every run's
+//! own result files in `DIR/<axis>_<factor>/`. A variant the scene rules reject (e.g. an element
+//! size too coarse for the grains) is skipped with a note; a run that fails is reported as failed.
+
+use std::fmt::Write as _;
+use std::fs;
+
+use grainfrac_core::Scene;
+use grainfrac_core::labtest::{RunOptions, run_scene};
+use grainfrac_core::output::write_results;
+use grainfrac_core::summary::Summary;
+
+use crate::CliError;
+use crate::cli::StudyArgs;
+use crate::run_cmd::{init_logging, load_scene};
+
+/// The knobs and their coarsening factors.
+pub const AXES: [(&str, [f64; 2]); 5] = [
+    ("mesh.element_size_mm", [1.5, 2.0]),
+    ("loading.platen_velocity_m_s", [2.0, 4.0]),
+    ("numerics.time_step_safety", [1.5, 2.0]),
+    ("numerics.mass_scaling", [4.0, 16.0]),
+    ("numerics.penalty_factor", [0.5, 0.25]),
+];
+
+/// One run of the study.
+#[derive(Debug, Clone)]
+pub struct StudyRow {
+    /// Dotted path of the knob (`reference` for the reference run).
+    pub axis: String,
+    /// Factor applied to the reference value.
+    pub factor: f64,
+    /// The knob's value in this run.
+    pub value: f64,
+    /// The run's summary (None when it failed or was skipped).
+    pub summary: Option<Summary>,
+    /// Why it has no summary.
+    pub note: String,
+}
+
+fn get_mut<'a>(v: &'a mut serde_json::Value, path: &str) -> &'a mut serde_json::Value {
+    path.split('.').fold(v, |v, k| &mut v[k])
+}
+
+/// Relative error |a − b|/|b| (0 when both are 0).
+pub fn rel_err(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        if a == 0.0 { 0.0 } else { f64::INFINITY }
+    } else {
+        ((a - b) / b).abs()
+    }
+}
+
+/// Run `study`.
+pub fn run(args: &StudyArgs) -> Result<(), CliError> {
+    let scene = load_scene(&args.scene)?;
+    init_logging(false);
+    if args.threads == 0 {
+        return Err(CliError::BadInput("--threads: must be at least 1".into()));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .map_err(|e| CliError::Failed(format!("thread pool: {e}")))?;
+    let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", args.out.display()));
+    fs::create_dir_all(&args.out).map_err(failed)?;
+
+    let base = scene.to_value();
+    let mut plan: Vec<(String, f64, Result<Scene, String>)> =
+        vec![("reference".into(), 1.0, Ok(scene.clone()))];
+    for (axis, factors) in AXES {
+        for f in factors {
+            let mut v = base.clone();
+            let slot = get_mut(&mut v, axis);
+            let mut x = slot.as_f64().unwrap_or(0.0) * f;
+            if axis == "numerics.time_step_safety" {
+                x = x.min(0.9);
+            }
+            *slot = x.into();
+            plan.push((axis.to_string(), f, Scene::from_value(&v).map_err(|e| e.to_string())));
+        }
+    }
+    let mut rows = Vec::new();
+    for (axis, factor, sc) in plan {
+        let value = match &sc {
+            Ok(s) if axis != "reference" => get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0),
+            _ => 0.0,
+        };
+        let row = match sc {
+            Err(e) => StudyRow {
+                axis,
+                factor,
+                value,
+                summary: None,
+                note: format!("skipped: {e}"),
+            },
+            Ok(s) => {
+                tracing::info!(axis = axis.as_str(), factor, "study run");
+                let name = if axis == "reference" {
+                    "reference".to_string()
+                } else {
+                    format!("{}_{}", axis.rsplit('.').next().unwrap_or(&axis), factor)
+                };
+                match pool.install(|| run_scene(&s, RunOptions::default())) {
+                    Ok(r) => {
+                        write_results(&args.out.join(&name), &r, &s).map_err(failed)?;
+                        StudyRow {
+                            axis,
+                            factor,
+                            value,
+                            summary: Some(r.summary),
+                            note: String::new(),
+                        }
+                    }
+                    Err(e) => StudyRow {
+                        axis,
+                        factor,
+                        value,
+                        summary: None,
+                        note: format!("failed: {e}"),
+                    },
+                }
+            }
+        };
+        rows.push(row);
+    }
+    let reference = rows[0].summary.clone().ok_or_else(|| {
+        CliError::Failed(format!("the reference run failed: {}", rows[0].note))
+    })?;
+    fs::write(args.out.join("study.csv"), study_csv(&rows, &reference)).map_err(failed)?;
+    let md = study_markdown(&rows, &reference);
+    fs::write(args.out.join("study.md"), &md).map_err(failed)?;
+    fs::write(args.out.join("study.svg"), study_svg(&rows, &reference)).map_err(failed)?;
+    print!("{md}");
+    Ok(())
+}
+
+fn errors(s: &Summary, r: &Summary) -> [f64; 3] {
+    [
+        rel_err(s.youngs_modulus_gpa, r.youngs_modulus_gpa),
+        rel_err(s.peak_stress_mpa, r.peak_stress_mpa),
+        rel_err(s.cracks.total as f64, r.cracks.total as f64),
+    ]
+}
+
+/// `study.csv`: one line per run.
+pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
+    let mut out = String::from(
+        "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,note\n",
+    );
+    for r in rows {
+        match &r.summary {
+            Some(s) => {
+                let e = errors(s, reference);
+                let _ = writeln!(
+                    out,
+                    "{},{},{},{},{},{},{},{},{},{},{},",
+                    r.axis,
+                    r.factor,
+                    r.value,
+                    s.wall_s,
+                    s.steps,
+                    s.youngs_modulus_gpa,
+                    s.peak_stress_mpa,
+                    s.cracks.total,
+                    e[0],
+                    e[1],
+                    e[2]
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "{},{},{},,,,,,,,,\"{}\"",
+                    r.axis,
+                    r.factor,
+                    r.value,
+                    r.note.replace('"', "'")
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The table as Markdown.
+pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
+    let mut out = String::from(
+        "| knob | factor | value | wall s | speed-up | E GPa | err E % | peak MPa | err peak % | cracks | err cracks % |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.summary {
+            Some(s) => {
+                let e = errors(s, reference);
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {:.4} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.1} |",
+                    r.axis,
+                    r.factor,
+                    r.value,
+                    s.wall_s,
+                    reference.wall_s / s.wall_s,
+                    s.youngs_modulus_gpa,
+                    100.0 * e[0],
+                    s.peak_stress_mpa,
+                    100.0 * e[1],
+                    s.cracks.total,
+                    100.0 * e[2]
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {:.4} | – | – | – | – | – | – | – | {} |",
+                    r.axis, r.factor, r.value, r.note
+                );
+            }
+        }
+    }
+    out
+}
+
+/// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
+pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
+    const COLOURS: [&str; 6] = ["#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+    let pts: Vec<(usize, f64, [f64; 3])> = rows
+        .iter()
+        .filter_map(|r| {
+            let s = r.summary.as_ref()?;
+            let axis = if r.axis == "reference" {
+                0
+            } else {
+                1 + AXES.iter().position(|(a, _)| *a == r.axis).unwrap_or(0)
+            };
+            Some((axis, s.wall_s.max(1e-3), errors(s, reference)))
+        })
+        .collect();
+    let (w, h, pad) = (300.0, 240.0, 50.0);
+    let tmin = pts.iter().map(|p| p.1).fold(f64::MAX, f64::min).log10().floor();
+    let tmax = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max).log10().ceil();
+    let tmax = if tmax <= tmin { tmin + 1.0 } else { tmax };
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n",
+        3.0 * (w + pad) + pad + 190.0,
+        h + 2.0 * pad
+    );
+    for (k, name) in ["Young's modulus", "peak stress", "crack count"].iter().enumerate() {
+        let x0 = pad + k as f64 * (w + pad);
+        let emax = pts
+            .iter()
+            .map(|p| 100.0 * p.2[k])
+            .filter(|e| e.is_finite())
+            .fold(1.0, f64::max);
+        let emax = (emax * 1.1).ceil();
+        let _ = writeln!(
+            out,
+            "<rect x=\"{x0}\" y=\"{pad}\" width=\"{w}\" height=\"{h}\" fill=\"none\" stroke=\"#555555\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">relative error in {name} (%) vs wall time (s)</text>",
+            x0 + 0.5 * w,
+            pad - 8.0
+        );
+        let _ = writeln!(
+            out,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{emax:.0}</text><text x=\"{}\" y=\"{}\" text-anchor=\"end\">0</text>",
+            x0 - 4.0,
+            pad + 10.0,
+            x0 - 4.0,
+            pad + h
+        );
+        let mut d = tmin;
+        while d <= tmax {
+            let x = x0 + (d - tmin) / (tmax - tmin) * w;
+            let _ = writeln!(
+                out,
+                "<text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">1e{d:.0}</text>",
+                pad + h + 14.0
+            );
+            d += 1.0;
+        }
+        for (axis, t, e) in &pts {
+            let x = x0 + (t.log10() - tmin) / (tmax - tmin) * w;
+            let ev = if e[k].is_finite() { 100.0 * e[k] } else { emax };
+            let y = pad + h - (ev / emax).min(1.0) * h;
+            let _ = writeln!(
+                out,
+                "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{}\"/>",
+                COLOURS[*axis]
+            );
+        }
+    }
+    let lx = pad + 3.0 * (w + pad);
+    let names = std::iter::once("reference").chain(AXES.iter().map(|(a, _)| *a));
+    for (i, n) in names.enumerate() {
+        let y = pad + 14.0 + 18.0 * i as f64;
+        let _ = writeln!(
+            out,
+            "<circle cx=\"{lx}\" cy=\"{:.1}\" r=\"4\" fill=\"{}\"/><text x=\"{}\" y=\"{y:.1}\">{n}</text>",
+            y - 4.0,
+            COLOURS[i],
+            lx + 8.0
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}

@@ -36,16 +36,41 @@ pub struct MeshArgs {
 /// Arguments of the pull loop (`grainfrac-worker --server URL`).
 #[derive(Debug, Args)]
 pub struct PullArgs {
-    /// Server base URL, e.g. http://127.0.0.1:8080.
-    #[arg(long, global = false)]
+    /// Server base URL, e.g. http://127.0.0.1:8080: lease realizations from it and run them.
+    #[arg(long, env = "GRAINFRAC_SERVER")]
     pub server: Option<String>,
-    /// Worker bearer token.
-    #[arg(long, env = "GRAINFRAC_WORKER_TOKEN")]
+    /// Worker bearer token (the server's --worker-token).
+    #[arg(long, env = "GRAINFRAC_WORKER_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
-    /// Jobs run at once (default: 1).
-    #[arg(long, default_value_t = 1)]
-    pub concurrency: usize,
-    /// Exit when the queue is empty instead of waiting for more work.
+    /// Jobs run at once (default: one per core).
+    #[arg(long, env = "GRAINFRAC_CONCURRENCY")]
+    pub concurrency: Option<usize>,
+    /// Solver threads per job (default: the cores divided among the jobs, at least 1).
+    #[arg(long, env = "GRAINFRAC_THREADS_PER_JOB")]
+    pub threads_per_job: Option<usize>,
+    /// Exit 0 once the queue has stayed empty for --empty-wait-s instead of waiting for work.
     #[arg(long)]
     pub until_empty: bool,
+    /// With --until-empty: how long the queue must stay empty, seconds.
+    #[arg(long, env = "GRAINFRAC_EMPTY_WAIT_S", default_value_t = 5.0)]
+    pub empty_wait_s: f64,
+    /// Pause between claims while the queue is empty, seconds (jittered ±25 %).
+    #[arg(long, env = "GRAINFRAC_POLL_S", default_value_t = 2.0)]
+    pub poll_s: f64,
+    /// Heartbeat interval, seconds (default: a third of the server's lease).
+    #[arg(long, env = "GRAINFRAC_HEARTBEAT_S")]
+    pub heartbeat_s: Option<f64>,
+    /// After SIGTERM/SIGINT: seconds running jobs may take to finish before they are cancelled
+    /// and handed back to the queue. A second signal hands them back at once.
+    #[arg(long, env = "GRAINFRAC_GRACE_S", default_value_t = 30.0)]
+    pub grace_s: f64,
+    /// Longest retry delay while the server is unreachable, seconds.
+    #[arg(long, env = "GRAINFRAC_BACKOFF_MAX_S", default_value_t = 30.0)]
+    pub backoff_max_s: f64,
+    /// Worker name shown in results and logs (default: HOST-PID); slots append /N.
+    #[arg(long, env = "GRAINFRAC_WORKER_NAME")]
+    pub name: Option<String>,
+    /// Log line format on stderr.
+    #[arg(long, env = "GRAINFRAC_LOG_FORMAT", value_enum, default_value_t = crate::logging::LogFormat::Text)]
+    pub log_format: crate::logging::LogFormat,
 }

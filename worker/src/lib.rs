@@ -4,8 +4,15 @@
 //! its own module with a `run(args) -> Result<(), CliError>` entry, so a new subcommand is one
 //! enum variant and one module.
 
+pub mod backoff;
 pub mod cli;
+pub mod client;
+pub mod logging;
 pub mod mesh_cmd;
+pub mod pull;
+pub mod pull_cmd;
+pub mod runner;
+pub mod shutdown;
 
 use std::process::ExitCode;
 
@@ -47,9 +54,7 @@ pub fn run_cli(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Some(Command::Mesh(args)) => mesh_cmd::run(&args),
         None => match cli.pull.server {
-            Some(_) => Err(CliError::Failed(
-                "the --server pull loop is not part of this build yet".into(),
-            )),
+            Some(_) => pull_cmd::run(&cli.pull),
             None => Err(CliError::BadInput(
                 "nothing to do: give a subcommand (see --help) or --server URL".into(),
             )),

@@ -1,0 +1,352 @@
+//! The pull loop's lease handling against the real server in this process (127.0.0.1:0, a temp
+//! SQLite file). The runner here is a stepping stand-in (sleeps per step, honours the cancel
+//! flag) so lease timing is under the test's control; the real FDEM core runs in the
+//! end-to-end tests of `grainfrac-tests`.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use grainfrac_core::Summary;
+use grainfrac_core::summary::{CrackCounts, EnergyBudget};
+use grainfrac_server::Config;
+use grainfrac_worker::pull::{PullConfig, pull};
+use grainfrac_worker::runner::{RunControl, RunFailure, RunOutput, Runner};
+use grainfrac_worker::shutdown::Shutdown;
+use serde_json::{Value, json};
+
+/// Steps of `step` each; records when it noticed a cancel.
+struct Stepper {
+    steps: u64,
+    step: Duration,
+    started: AtomicU64,
+    noticed_cancel: Mutex<Vec<Instant>>,
+}
+
+impl Stepper {
+    fn new(steps: u64, step: Duration) -> Arc<Self> {
+        Arc::new(Stepper {
+            steps,
+            step,
+            started: AtomicU64::new(0),
+            noticed_cancel: Mutex::new(Vec::new()),
+        })
+    }
+}
+
+impl Runner for Stepper {
+    fn run(&self, scene: &Value, control: &RunControl) -> Result<RunOutput, RunFailure> {
+        self.started.fetch_add(1, Ordering::SeqCst);
+        for i in 0..self.steps {
+            if control.is_cancelled() {
+                self.noticed_cancel.lock().unwrap().push(Instant::now());
+                return Err(RunFailure::Cancelled);
+            }
+            control.set_progress(i as f64 / self.steps as f64);
+            std::thread::sleep(self.step);
+        }
+        Ok(RunOutput {
+            summary: summary_of(scene),
+            curve: Some(
+                "time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n0,0,0,0,0\n"
+                    .into(),
+            ),
+        })
+    }
+}
+
+fn summary_of(scene: &Value) -> Summary {
+    Summary {
+        version: 1,
+        test: "ucs".into(),
+        seed: scene["seed"].as_u64().unwrap(),
+        realization: scene["realization"].as_u64().unwrap(),
+        grains: 1,
+        triangles: 1,
+        cohesive_elements: 1,
+        nodes: 3,
+        steps: 1,
+        time_step_s: 1e-8,
+        wall_s: 0.01,
+        element_steps_per_s: 1.0,
+        peak_stress_mpa: 100.0 + scene["realization"].as_f64().unwrap(),
+        strain_at_peak: 0.003,
+        youngs_modulus_gpa: 60.0,
+        poisson_ratio: 0.25,
+        crack_initiation_mpa: None,
+        crack_damage_mpa: None,
+        cracks: CrackCounts::default(),
+        energy: EnergyBudget::default(),
+        stopped_because: "post_peak_drop".into(),
+        scene: scene.clone(),
+        core_version: "test".into(),
+    }
+}
+
+struct Server {
+    base: String,
+    http: reqwest::Client,
+    _dir: tempfile::TempDir,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+}
+
+impl Server {
+    async fn start(lease_s: f64) -> Server {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config::with_db(dir.path().join("q.sqlite"));
+        config.lease_s = lease_s;
+        config.reap_interval_s = 0.05;
+        config.backoff_s = 0.0;
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let base = format!("http://{}", listener.local_addr().unwrap());
+        let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+        tokio::spawn(async move {
+            grainfrac_server::serve(config, listener, async {
+                let _ = rx.await;
+            })
+            .await
+            .unwrap();
+        });
+        let http = reqwest::Client::new();
+        for _ in 0..500 {
+            if let Ok(r) = http.get(format!("{base}/healthz")).send().await
+                && r.status().is_success()
+            {
+                return Server {
+                    base,
+                    http,
+                    _dir: dir,
+                    stop: Some(tx),
+                };
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        panic!("server did not come up");
+    }
+
+    async fn submit(&self, realizations: u32) -> i64 {
+        let scene: Value = serde_json::from_str(
+            &std::fs::read_to_string(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../scenes/ucs-granite.json"
+            ))
+            .unwrap(),
+        )
+        .unwrap();
+        let r = self
+            .http
+            .post(format!("{}/api/v1/sweeps", self.base))
+            .json(&json!({"name": "pull-loop", "scene": scene, "realizations": realizations, "seed": 3}))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 201);
+        r.json::<Value>().await.unwrap()["id"].as_i64().unwrap()
+    }
+
+    async fn counts(&self, sweep: i64) -> Value {
+        let v: Value = self
+            .http
+            .get(format!("{}/api/v1/sweeps/{sweep}", self.base))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        v["counts"].clone()
+    }
+
+    async fn wait_for(&self, sweep: i64, state: &str, n: u64) {
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(20) {
+            if self.counts(sweep).await[state].as_u64() == Some(n) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        panic!(
+            "sweep {sweep}: {state} never reached {n}: {}",
+            self.counts(sweep).await
+        );
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+    }
+}
+
+fn config(base: &str, concurrency: usize) -> PullConfig {
+    let mut c = PullConfig::new(base);
+    c.concurrency = concurrency;
+    c.name = "test".into();
+    c.poll = Duration::from_millis(50);
+    c.empty_wait = Duration::from_millis(300);
+    c.backoff_base = Duration::from_millis(20);
+    c.backoff_max = Duration::from_millis(200);
+    c
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn until_empty_runs_every_job_once_and_exits() {
+    let server = Server::start(5.0).await;
+    let sweep = server.submit(7).await;
+    let runner = Stepper::new(3, Duration::from_millis(5));
+    let mut c = config(&server.base, 3);
+    c.until_empty = true;
+    let report = tokio::time::timeout(
+        Duration::from_secs(30),
+        pull(c, runner.clone(), Shutdown::new()),
+    )
+    .await
+    .expect("exits on an empty queue")
+    .unwrap();
+    assert_eq!(report.delivered, 7, "{report:?}");
+    assert_eq!(runner.started.load(Ordering::SeqCst), 7);
+    let counts = server.counts(sweep).await;
+    assert_eq!(counts["succeeded"], 7, "{counts}");
+    assert_eq!(counts["running"], 0, "{counts}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancelling_the_sweep_stops_every_solve_within_one_heartbeat() {
+    let server = Server::start(0.9).await; // heartbeat every 0.3 s
+    let sweep = server.submit(2).await;
+    let runner = Stepper::new(4000, Duration::from_millis(5)); // 20 s if never cancelled
+    let shutdown = Shutdown::new();
+    let task = tokio::spawn(pull(
+        config(&server.base, 2),
+        runner.clone(),
+        shutdown.clone(),
+    ));
+    server.wait_for(sweep, "running", 2).await;
+    let r = server
+        .http
+        .post(format!("{}/api/v1/sweeps/{sweep}/cancel", server.base))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    let cancelled_at = Instant::now();
+    let t = Instant::now();
+    while runner.noticed_cancel.lock().unwrap().len() < 2 && t.elapsed() < Duration::from_secs(5) {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let noticed = runner.noticed_cancel.lock().unwrap().clone();
+    assert_eq!(noticed.len(), 2, "both solves stop");
+    for n in noticed {
+        let after = n.duration_since(cancelled_at);
+        assert!(
+            after < Duration::from_millis(300 + 150),
+            "stopped {after:?} after the cancel"
+        );
+    }
+    shutdown.drain(Duration::from_secs(1));
+    let report = tokio::time::timeout(Duration::from_secs(10), task)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    assert_eq!(report.dropped, 2, "{report:?}");
+    assert_eq!(report.delivered, 0, "{report:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_lets_short_jobs_finish_and_hands_long_ones_back_at_once() {
+    // Grace 0.5 s: a 0.2 s job finishes; a 20 s job is cancelled and handed back.
+    let server = Server::start(30.0).await;
+    let short_sweep = server.submit(1).await;
+    let short = Stepper::new(40, Duration::from_millis(5));
+    let shutdown = Shutdown::new();
+    let task = tokio::spawn(pull(
+        config(&server.base, 1),
+        short.clone(),
+        shutdown.clone(),
+    ));
+    server.wait_for(short_sweep, "running", 1).await;
+    shutdown.drain(Duration::from_millis(500));
+    let report = tokio::time::timeout(Duration::from_secs(10), task)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    assert_eq!(report.delivered, 1, "{report:?}");
+    assert_eq!(server.counts(short_sweep).await["succeeded"], 1);
+
+    let long_sweep = server.submit(1).await;
+    let long = Stepper::new(4000, Duration::from_millis(5));
+    let shutdown = Shutdown::new();
+    let task = tokio::spawn(pull(
+        config(&server.base, 1),
+        long.clone(),
+        shutdown.clone(),
+    ));
+    server.wait_for(long_sweep, "running", 1).await;
+    let t = Instant::now();
+    shutdown.drain(Duration::from_millis(500));
+    let report = tokio::time::timeout(Duration::from_secs(10), task)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    assert!(
+        t.elapsed() < Duration::from_secs(3),
+        "stopped in {:?}",
+        t.elapsed()
+    );
+    assert_eq!(report.handed_back, 1, "{report:?}");
+    // Handed back (retryable), not left leased until a 30 s lease expires.
+    let counts = server.counts(long_sweep).await;
+    assert_eq!(counts["queued"], 1, "{counts}");
+    assert_eq!(counts["running"], 0, "{counts}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unreachable_server_is_retried_with_backoff_until_it_appears() {
+    // Reserve a port, start the worker against it, then start the server there.
+    let probe = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = probe.local_addr().unwrap();
+    drop(probe);
+    let runner = Stepper::new(2, Duration::from_millis(5));
+    let shutdown = Shutdown::new();
+    let task = tokio::spawn(pull(
+        config(&format!("http://{addr}"), 1),
+        runner.clone(),
+        shutdown.clone(),
+    ));
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    assert!(!task.is_finished(), "keeps retrying while nobody listens");
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = Config::with_db(dir.path().join("q.sqlite"));
+    config.lease_s = 5.0;
+    let listener = tokio::net::TcpListener::bind(addr).await.unwrap();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(async move {
+        grainfrac_server::serve(config, listener, async {
+            let _ = rx.await;
+        })
+        .await
+        .unwrap();
+    });
+    let server = Server {
+        base: format!("http://{addr}"),
+        http: reqwest::Client::new(),
+        _dir: dir,
+        stop: Some(tx),
+    };
+    let sweep = server.submit(3).await;
+    server.wait_for(sweep, "succeeded", 3).await;
+    shutdown.drain(Duration::from_secs(1));
+    let report = tokio::time::timeout(Duration::from_secs(20), task)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    assert_eq!(report.delivered, 3, "{report:?}");
+    assert_eq!(server.counts(sweep).await["succeeded"], 3);
+}

@@ -11,6 +11,7 @@ pub mod logging;
 pub mod mesh_cmd;
 pub mod pull;
 pub mod pull_cmd;
+pub mod run_cmd;
 pub mod runner;
 pub mod shutdown;
 
@@ -53,6 +54,7 @@ impl From<grainfrac_core::SceneError> for CliError {
 pub fn run_cli(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Some(Command::Mesh(args)) => mesh_cmd::run(&args),
+        Some(Command::Run(args)) => run_cmd::run(&args),
         None => match cli.pull.server {
             Some(_) => pull_cmd::run(&cli.pull),
             None => Err(CliError::BadInput(

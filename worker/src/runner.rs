@@ -91,22 +91,41 @@ pub trait Runner: Send + Sync + 'static {
     -> Result<RunOutput, RunFailure>;
 }
 
-/// The real runner: the grainfrac FDEM core.
+/// The real runner: the grainfrac FDEM core ([`grainfrac_core::labtest::run_scene`]), with the
+/// cancel flag checked at every curve sample and progress taken from the run's own estimate.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CoreRunner;
 
 impl Runner for CoreRunner {
-    fn run(
-        &self,
-        scene: &serde_json::Value,
-        control: &RunControl,
-    ) -> Result<RunOutput, RunFailure> {
-        let _ = control;
-        let scene = grainfrac_core::Scene::from_json_str(&scene.to_string())
-            .map_err(|e| RunFailure::BadScene(format!("{}: {}", e.field, e.message)))?;
-        Err(RunFailure::Failed(format!(
-            "this build has no lab-test runner yet (scene {} realization {} not run)",
-            scene.seed, scene.realization
-        )))
+    fn run(&self, scene: &serde_json::Value, control: &RunControl) -> Result<RunOutput, RunFailure> {
+        use grainfrac_core::labtest::{Progress, RunError, RunOptions, run_scene};
+        let scene = grainfrac_core::Scene::from_json_str(&scene.to_string()).map_err(|e| {
+            RunFailure::BadScene(if e.field.is_empty() {
+                e.message
+            } else {
+                format!("{}: {}", e.field, e.message)
+            })
+        })?;
+        let progress_of = control.clone();
+        let options = RunOptions {
+            cancel: Some(control.cancel_flag()),
+            progress: Some(Box::new(move |p: &Progress| progress_of.set_progress(p.fraction))),
+            max_steps: None,
+        };
+        match run_scene(&scene, options) {
+            Ok(r) if r.summary.stopped_because == "cancelled" || control.is_cancelled() => {
+                Err(RunFailure::Cancelled)
+            }
+            Ok(r) => Ok(RunOutput {
+                curve: Some(r.curve.to_csv()),
+                summary: r.summary,
+            }),
+            Err(RunError::Scene(e)) => Err(RunFailure::BadScene(if e.field.is_empty() {
+                e.message
+            } else {
+                format!("{}: {}", e.field, e.message)
+            })),
+            Err(e) => Err(RunFailure::Failed(e.to_string())),
+        }
     }
 }

@@ -1,0 +1,97 @@
+//! A sweep of 24 real realizations (scenes/tiny-sweep.json: 2 interphase strengths × 12) run by
+//! three worker processes with `--until-empty`: every job succeeds once, every worker exits 0,
+//! and the statistics agree with the result rows.
+
+use std::time::{Duration, Instant};
+
+use grainfrac_tests::{Api, Server, sweep, worker};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_workers_complete_a_24_job_sweep_and_its_stats_match_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(dir.path(), &["--lease-s", "20"]).await;
+    let api = Api::new(&server.url);
+    let body = sweep("tiny-sweep.json");
+    let id = api.submit(&body).await;
+    let t = Instant::now();
+    let mut workers: Vec<_> = (0..3)
+        .map(|i| {
+            worker(
+                dir.path(),
+                &format!("w{i}"),
+                &server.url,
+                &["--concurrency", "1", "--until-empty", "--empty-wait-s", "1"],
+            )
+        })
+        .collect();
+    for w in &mut workers {
+        let code = w.wait_exit(Duration::from_secs(400));
+        assert_eq!(code, Some(0), "{} exit; log:\n{}", w.name, w.log_text());
+    }
+    let wall = t.elapsed().as_secs_f64();
+    let counts = api.counts(id).await;
+    assert_eq!(counts["succeeded"], 24, "{counts}");
+    for s in ["queued", "running", "failed", "cancelled"] {
+        assert_eq!(counts[s], 0, "{counts}");
+    }
+
+    let rows = api.get(&format!("/sweeps/{id}/results?format=json")).await;
+    let rows = rows.as_array().expect("rows").clone();
+    assert_eq!(rows.len(), 24);
+    let mut jobs: Vec<i64> = rows.iter().map(|r| r["job"].as_i64().unwrap()).collect();
+    jobs.sort();
+    jobs.dedup();
+    assert_eq!(jobs.len(), 24, "one row per job");
+    // Every worker did some of the work.
+    for i in 0..3 {
+        let n = rows
+            .iter()
+            .filter(|r| {
+                r["worker"]
+                    .as_str()
+                    .unwrap_or("")
+                    .starts_with(&format!("w{i}/"))
+            })
+            .count();
+        assert!(n > 0, "worker w{i} ran nothing");
+    }
+    for r in &rows {
+        assert_eq!(
+            r["stopped_because"].as_str().map(|s| s != "cancelled"),
+            Some(true),
+            "{r}"
+        );
+        assert!(r["peak_stress_mpa"].as_f64().unwrap() > 10.0, "{r}");
+    }
+
+    let stats = api.get(&format!("/sweeps/{id}/stats")).await;
+    let points = stats["points"].as_array().expect("points");
+    assert_eq!(points.len(), 2);
+    for p in points {
+        let pid = p["point"].as_i64().unwrap();
+        let mine: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["point"].as_i64() == Some(pid))
+            .map(|r| r["peak_stress_mpa"].as_f64().unwrap())
+            .collect();
+        assert_eq!(mine.len(), 12);
+        assert_eq!(p["n"], 12);
+        let ps = &p["peak_stress_mpa"];
+        let mean = mine.iter().sum::<f64>() / 12.0;
+        let min = mine.iter().cloned().fold(f64::INFINITY, f64::min);
+        let max = mine.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let sd = (mine.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 11.0).sqrt();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        assert!(
+            close(ps["mean"].as_f64().unwrap(), mean),
+            "mean {ps} vs {mean}"
+        );
+        assert!(close(ps["min"].as_f64().unwrap(), min), "min {ps} vs {min}");
+        assert!(close(ps["max"].as_f64().unwrap(), max), "max {ps} vs {max}");
+        assert!(close(ps["sd"].as_f64().unwrap(), sd), "sd {ps} vs {sd}");
+    }
+    eprintln!(
+        "24 realizations, 3 workers: {wall:.1} s wall ({:.2} realizations/s)",
+        24.0 / wall
+    );
+}

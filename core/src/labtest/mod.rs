@@ -12,7 +12,11 @@
 //!   ramp, and the stress (deviator for biaxial) has fallen below `stop_after_peak_fraction` of the
 //!   running peak;
 //! - `max_axial_strain`: the axial strain reached `loading.max_axial_strain`;
-//! - `cancelled`: the caller's flag was set; `max_steps`: the caller's step limit.
+//! - `cancelled`: the caller's flag was set; `max_steps`: the caller's step limit;
+//! - `energy_growth_after_peak`: the solver's instability check fired after the peak (stress
+//!   below 98 % of the peak with joints broken), typically when broken faces close under load;
+//!   the peak and the pre-peak measurements stand, the post-peak tail is cut. The same check
+//!   before the peak is an error ([`RunError::Solver`]).
 //!
 //! Contact between pieces is off until the first joint breaks (the solver activates the contact
 //! model then); only rigid platens, when present, are in contact from the start.
@@ -227,16 +231,36 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
         snapshots.push(snapshot(&solver));
     }
     let mut peak = f64::MIN;
-    let stopped_because: String;
+    let mut stopped_because: String;
     let mut sample = 0usize;
+    let mut past_peak = false;
     loop {
         let mut force_sum = 0.0;
+        let mut taken = 0u64;
+        let mut failure = None;
         for _ in 0..steps_per_sample {
-            solver.step()?;
+            if let Err(e) = solver.step() {
+                failure = Some(e);
+                break;
+            }
             force_sum += frame.axial_force_n(&solver);
+            taken += 1;
+        }
+        stopped_because = String::new();
+        if let Some(e) = failure {
+            // An energy excess while the specimen is already failing (broken faces closing under
+            // load, PHYSICS.md §4) ends the run with the peak already measured; before the peak
+            // it is an error.
+            match e {
+                SolverError::EnergyGrowth { .. } if past_peak && taken > 0 => {
+                    tracing::warn!("{e}; the run ends after the peak");
+                    stopped_because = "energy_growth_after_peak".into();
+                }
+                e => return Err(e.into()),
+            }
         }
         sample += 1;
-        let force = force_sum / steps_per_sample as f64;
+        let force = force_sum / taken.max(1) as f64;
         let axial = frame.axial_strain(&solver);
         let lateral = frame.lateral_strain(&solver, mesh);
         let counts = solver.crack_counts();
@@ -276,6 +300,7 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
 
         let stress = point.axial_stress_mpa - spec.stress_offset_mpa;
         peak = peak.max(stress);
+        past_peak = counts.total > 0 && stress < 0.98 * peak;
         let loaded = solver.time_s() > loaded_after_s;
         let drop_limit = loading.stop_after_peak_fraction * peak;
         let post_peak = fracture && counts.total > 0 && loaded && peak > 0.0 && stress < drop_limit;
@@ -297,6 +322,9 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
                     .clamp(0.0, 1.0)
                     .max(drop_fraction),
             });
+        }
+        if !stopped_because.is_empty() {
+            break;
         }
         if post_peak {
             stopped_because = "post_peak_drop".into();

@@ -4,6 +4,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use grainfrac_core::grains::regularization::edge_limit;
 use grainfrac_core::mesh::{MeshedSpecimen, triangle_angles_deg};
 use grainfrac_core::scene::{GrainModel, Specimen};
 use grainfrac_core::{BoundaryKind, Scene};
@@ -255,10 +256,12 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             // Regularization: every edge under sel is one the refusal rules kept (and counted).
             let reg = &m.report.regularization;
             if reg.enabled {
+                // Under sel (rim facets: under min(sel, h/2), see `edge_limit`).
                 let short = cells_of
                     .keys()
                     .filter(|&&(a, b)| {
-                        dist(gs.vertices[a as usize], gs.vertices[b as usize]) < reg.sel_mm
+                        dist(gs.vertices[a as usize], gs.vertices[b as usize])
+                            < edge_limit(gs, reg.sel_mm, a, b)
                     })
                     .count();
                 assert_eq!(
@@ -296,14 +299,16 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
         }
     }
 
-    // Angles: the scene's minimum everywhere except next to (within h of) a sharper grain
-    // corner.
+    // Angles: the scene's minimum everywhere except next to (within h of) a grain corner that
+    // is sharper or not much blunter (1.5×): spade does not split the segments of an input
+    // angle near its apex, so a corner close to the limit leaves triangles a little under it.
     let target = scene.mesh.min_angle_deg;
     let sharp: Vec<[f64; 2]> = gs
         .corner_angles_deg()
         .into_iter()
-        .filter(|c| c.2 < target)
+        .filter(|c| c.2 < 1.5 * target)
         .map(|c| gs.vertices[c.1 as usize])
+        .chain(short_edge_midpoints(scene, m))
         .collect();
     let mut mins = Vec::with_capacity(tri.triangles.len());
     for tr in &tri.triangles {
@@ -316,7 +321,7 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             let cen = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0];
             assert!(
                 sharp.iter().any(|&s| dist(s, cen) <= h),
-                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner"
+                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner or short edge"
             );
         }
     }
@@ -571,4 +576,22 @@ impl Model {
         }
         ([p[0] / m, p[1] / m], [v[0] / m, v[1] / m])
     }
+}
+
+/// Midpoints of grain edges shorter than Neper's sel (those regularization kept, or all of them
+/// when it is off): tiny features that no mesher can surround with good triangles.
+fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
+    let gs = &m.grains.structure;
+    if gs.n_grains() <= 1 {
+        return Vec::new();
+    }
+    let sel = 0.125
+        * scene.grains.regularization.rsel
+        * (scene.specimen.area_mm2() / gs.n_grains() as f64).sqrt();
+    gs.edges()
+        .into_iter()
+        .map(|(a, b)| (gs.vertices[a as usize], gs.vertices[b as usize]))
+        .filter(|&(p, q)| dist(p, q) < sel)
+        .map(|(p, q)| [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])])
+        .collect()
 }

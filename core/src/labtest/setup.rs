@@ -8,28 +8,27 @@
 //! - `tension`: the same grips pulling apart.
 //! - `biaxial`: a follower pressure σ₃ on both free sides, ramped in first (platens at rest),
 //!   held, then axial loading.
-//! - `brazilian`: two rigid flat platens (contact, no mesh) touching the disc's top and bottom;
-//!   the load is the platen reaction.
+//! - `brazilian`: two rigid flat platens (the solver's contact platens, no mesh) touching the
+//!   disc's top and bottom; the load is the platen reaction. Platens need contact, so a
+//!   Brazilian test has contact on whatever `numerics.contact` says.
+//!
+//! Contact between broken pieces is the solver's (`numerics.contact`, on by default): off until
+//! the first joint breaks.
 //!
 //! Every speed starts with a cosine ramp over [`RAMP_TRANSITS`] transits of the slowest P wave
 //! across the loading length.
 
-use std::sync::{Arc, Mutex};
-
-use crate::contact::{ContactParams, Platen};
 use crate::scene::{Scene, Specimen, TestKind};
 use crate::solver::setups::{boundary_edges_where, nodes_where};
-use crate::solver::{Axis, FollowerPressure, Hook, Loads, Solver, VelocityBc};
+use crate::solver::{Axis, FollowerPressure, Hook, Loads, Platen, Solver, VelocityBc};
 use crate::topology::FdemMesh;
 
-use super::platens::{LabContact, PlatenReadout, SpeedProgramme};
+use super::platens::{PlatenDrive, SpeedProgramme};
 
 /// Length of the loading ramp, in P-wave transits across the specimen (PHYSICS.md §6: ≳ 10).
 pub const RAMP_TRANSITS: f64 = 10.0;
 /// Biaxial: the confining pressure is held this many ramp lengths before axial loading starts.
 pub const CONFINEMENT_HOLD_RAMPS: f64 = 0.5;
-/// Coulomb friction between broken pieces (a basic friction angle of about 27°, granite).
-pub const PIECE_FRICTION: f64 = 0.5;
 /// Coulomb friction between a rigid platen and the specimen (lubricated steel on rock).
 pub const PLATEN_FRICTION: f64 = 0.1;
 /// Brazilian seating: the platens start this fraction of the diameter inside the disc's extreme
@@ -38,8 +37,6 @@ pub const PLATEN_FRICTION: f64 = 0.1;
 /// round-off energy of the mesh at rest, which the solver's relative instability check would
 /// otherwise compare against while the cosine ramp is still in its first microseconds.
 pub const SEATING_OVERLAP_FRACTION: f64 = 1e-6;
-/// Verlet skin of the contact search as a fraction of the element size.
-pub const CONTACT_SKIN_FRACTION: f64 = 0.1;
 
 /// Sets a pair of opposite velocity constraints from a [`SpeedProgramme`] every step.
 #[derive(Debug, Clone)]
@@ -64,8 +61,12 @@ impl Hook for GripDrive {
 enum Loader {
     /// Velocity constraints on the top and bottom node sets (BC indices).
     Grips { top: usize, bottom: usize },
-    /// Contact platens 0 (top) and 1 (bottom).
-    Platens(Arc<Mutex<PlatenReadout>>),
+    /// Solver platens (top, bottom) and their initial face points.
+    Platens {
+        top: usize,
+        bottom: usize,
+        start: [[f64; 2]; 2],
+    },
 }
 
 /// A specimen installed in its loading frame: what to read after each step.
@@ -124,7 +125,6 @@ impl Frame {
             } => (height_mm * 1e-3, width_mm * 1e-3),
             Specimen::Disc { diameter_mm } => (diameter_mm * 1e-3, diameter_mm * 1e-3),
         };
-        let h = scene.mesh.element_size_mm * 1e-3;
         let eps = 1e-6 * length_m;
         let ramp_s = RAMP_TRANSITS * length_m / slowest_p_wave_m_s(scene);
         let speed = scene.loading.platen_velocity_m_s;
@@ -145,13 +145,6 @@ impl Frame {
             start_s: axial_start_s,
             ramp_s,
         };
-        let contact_params = ContactParams {
-            penalty_pa: solver.penalty_pa(),
-            friction: PIECE_FRICTION,
-            skin_m: CONTACT_SKIN_FRACTION * h,
-            ..ContactParams::default()
-        };
-        let pieces = scene.numerics.contact;
         let thickness_m = solver.params().thickness_m;
 
         match scene.specimen {
@@ -191,14 +184,6 @@ impl Frame {
                         ramp_s,
                     });
                 }
-                if pieces {
-                    solver.set_contact_model(Box::new(LabContact::new(
-                        mesh,
-                        contact_params,
-                        Vec::new(),
-                        true,
-                    )));
-                }
                 Frame {
                     kind,
                     loader: Loader::Grips {
@@ -227,20 +212,22 @@ impl Frame {
                 let top_platen = Platen::new([0.0, -1.0], [0.0, y_max - seat], PLATEN_FRICTION);
                 let bottom_platen =
                     Platen::new([0.0, 1.0], [0.0, y_min + seat], PLATEN_FRICTION);
-                let model = LabContact::new(
-                    mesh,
-                    contact_params,
-                    vec![(top_platen, programme), (bottom_platen, programme)],
-                    pieces,
-                );
-                let readout = model.readout();
-                solver.set_contact_model(Box::new(model));
+                let top = solver.add_platen(top_platen);
+                let bottom = solver.add_platen(bottom_platen);
+                solver.add_hook(PlatenDrive {
+                    platens: vec![top, bottom],
+                    programme,
+                });
                 // Horizontal diameter: the rim nodes within 5 % of R of the x axis.
                 let left = nodes_where(mesh, |x, y| x < -0.9 * r && y.abs() < 0.05 * r);
                 let right = nodes_where(mesh, |x, y| x > 0.9 * r && y.abs() < 0.05 * r);
                 Frame {
                     kind,
-                    loader: Loader::Platens(readout),
+                    loader: Loader::Platens {
+                        top,
+                        bottom,
+                        start: [top_platen.point, bottom_platen.point],
+                    },
                     length_m,
                     width_m,
                     sign,
@@ -271,10 +258,9 @@ impl Frame {
                 // The constraint pushes the top nodes down (reaction < 0) and the bottom up.
                 0.5 * self.sign * (solver.bc(*bottom).reaction_n - solver.bc(*top).reaction_n)
             }
-            Loader::Platens(r) => {
-                let r = r.lock().map(|g| g.clone()).unwrap_or_default();
+            Loader::Platens { top, bottom, .. } => {
                 // Reaction on the top platen points up (+y) under compression.
-                0.5 * (r.force[0][1] - r.force[1][1])
+                0.5 * (solver.platen(*top).force[1] - solver.platen(*bottom).force[1])
             }
         }
     }
@@ -284,7 +270,7 @@ impl Frame {
         let t = self.thickness_m;
         match self.loader {
             Loader::Grips { .. } => force_n / (self.width_m * t) * 1e-6,
-            Loader::Platens(_) => 2.0 * force_n / (std::f64::consts::PI * self.length_m * t) * 1e-6,
+            Loader::Platens { .. } => 2.0 * force_n / (std::f64::consts::PI * self.length_m * t) * 1e-6,
         }
     }
 
@@ -295,8 +281,14 @@ impl Frame {
                 let l = mean(solver.y(), &self.top) - mean(solver.y(), &self.bottom);
                 self.sign * (self.length_m - l) / self.length_m
             }
-            Loader::Platens(r) => {
-                let travel = r.lock().map(|g| g.travel_m.iter().sum()).unwrap_or(0.0);
+            Loader::Platens { top, bottom, start } => {
+                let travel: f64 = [(*top, start[0]), (*bottom, start[1])]
+                    .iter()
+                    .map(|&(i, p0)| {
+                        let p = solver.platen(i);
+                        (p.point[0] - p0[0]) * p.normal[0] + (p.point[1] - p0[1]) * p.normal[1]
+                    })
+                    .sum();
                 travel / self.length_m
             }
         }

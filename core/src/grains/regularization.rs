@@ -177,6 +177,13 @@ fn try_merge(
     if shared.is_empty() {
         return Err(Refusal::NotAnEdge);
     }
+    // A cell holding both ends but not the edge would be pinched into two loops.
+    if vcells[a as usize]
+        .iter()
+        .any(|g| vcells[b as usize].contains(g) && !shared.contains(g))
+    {
+        return Err(Refusal::Fold);
+    }
     if boundary::is_corner(fa) && boundary::is_corner(fb) {
         return Err(Refusal::Corners);
     }

@@ -187,7 +187,14 @@ async fn main() {
     println!("| clients | jobs per run | claim+result pairs/s (median of {runs}) |");
     println!("|--------:|-------------:|---------------------------------:|");
     let mut at64 = 0.0;
-    for (clients, jobs) in [(1usize, 3_000usize), (16, 10_000), (64, 20_000)] {
+    // GRAINFRAC_BENCH_ONLY_STATS=1 skips the throughput part.
+    let http_sizes: &[(usize, usize)] = if std::env::var_os("GRAINFRAC_BENCH_ONLY_STATS").is_some()
+    {
+        &[]
+    } else {
+        &[(1, 3_000), (16, 10_000), (64, 20_000)]
+    };
+    for &(clients, jobs) in http_sizes {
         let mut rates = Vec::new();
         for _ in 0..runs {
             rates.push(pairs_per_second(clients, jobs).await);
@@ -200,10 +207,12 @@ async fn main() {
     }
 
     let mut direct = Vec::new();
-    for _ in 0..runs {
+    for _ in 0..if http_sizes.is_empty() { 0 } else { runs } {
         direct.push(direct_pairs_per_second(5_000).await);
     }
-    println!("| direct (no HTTP) | 5000 | {:>32.0} |", median(direct));
+    if !direct.is_empty() {
+        println!("| direct (no HTTP) | 5000 | {:>32.0} |", median(direct));
+    }
 
     let total: usize = std::env::var("GRAINFRAC_BENCH_RESULTS")
         .ok()
@@ -226,6 +235,35 @@ async fn main() {
             points * realizations as usize
         );
     }
+    // Where the time goes: reading the per-point rows, and the Weibull fits alone.
+    let mut fetch = Vec::new();
+    let mut fits = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        let blobs: Vec<(Vec<u8>, Vec<u8>, Vec<u8>)> = sqlx::query_as(
+            "SELECT peak_values, e_values, nu_values FROM point_stats WHERE sweep_id = ?1",
+        )
+        .bind(id)
+        .fetch_all(&db.reader)
+        .await
+        .unwrap();
+        fetch.push(t.elapsed().as_secs_f64() * 1000.0);
+        let peaks: Vec<Vec<f64>> = blobs
+            .iter()
+            .map(|(b, _, _)| {
+                b.chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect()
+            })
+            .collect();
+        let t = Instant::now();
+        let n_fit = peaks
+            .iter()
+            .filter_map(|p| grainfrac_server::stats::weibull_mle(p))
+            .count();
+        fits.push(t.elapsed().as_secs_f64() * 1000.0);
+        assert_eq!(n_fit, points);
+    }
     println!();
     println!("| statistics over one sweep | results | points | median ms (of 5) |");
     println!("|---------------------------|--------:|-------:|-----------------:|");
@@ -233,6 +271,14 @@ async fn main() {
         "| cold (SQL + Rust)         | {:>7} | {points:>6} | {:>16.1} |",
         points * realizations as usize,
         median(cold)
+    );
+    println!(
+        "| of which: reading the point rows |  |  | {:>16.1} |",
+        median(fetch)
+    );
+    println!(
+        "| of which: Weibull fits          |  |  | {:>16.1} |",
+        median(fits)
     );
     println!("(setup: {setup:.1} s to insert the sweep and its results directly)");
     println!(

@@ -6,6 +6,8 @@
 //! SQL); [`queue`] holds the queue's statements; [`expand`] and [`sampling`] turn axes into
 //! points; [`stats`] is the numerics of the statistics endpoint.
 
+#![warn(missing_docs)]
+
 pub mod auth;
 pub mod config;
 pub mod db;
@@ -31,6 +33,9 @@ pub use config::Config;
 pub use db::Db;
 pub use error::AppError;
 
+/// A sweep's statistics and the result generation they were computed at.
+pub type CachedStats = (u64, Arc<routes::results::StatsResponse>);
+
 /// Shared state of every handler.
 #[derive(Clone)]
 pub struct AppState {
@@ -43,7 +48,7 @@ pub struct AppState {
     /// Counters for `/metrics`.
     pub metrics: Arc<metrics::Metrics>,
     /// Cached statistics per sweep, tagged with the sweep's result generation.
-    pub stats_cache: Arc<Mutex<HashMap<i64, (u64, Arc<routes::results::StatsResponse>)>>>,
+    pub stats_cache: Arc<Mutex<HashMap<i64, CachedStats>>>,
     /// Results stored per sweep since start-up (bumped after each commit).
     pub generations: Arc<Mutex<HashMap<i64, u64>>>,
     /// Workers seen since the last flush to the `workers` table: name → (last seen, claims).

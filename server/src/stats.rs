@@ -169,11 +169,25 @@ pub fn student_t_quantile(p: f64, df: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// t_{0.975, df}, memoised: a sweep's points mostly share one sample size, and each quantile
+/// costs a bisection over the incomplete beta function.
+fn t975(df: u64) -> f64 {
+    static CACHE: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<u64, f64>>> =
+        std::sync::OnceLock::new();
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(&t) = cache.lock().expect("t cache").get(&df) {
+        return t;
+    }
+    let t = student_t_quantile(0.975, df as f64);
+    cache.lock().expect("t cache").insert(df, t);
+    t
+}
+
 /// Two-sided 95 % confidence interval of the mean, `mean ± t_{0.975, n−1} · sd / √n`.
 pub fn mean_ci95(sums: &Sums) -> Option<(f64, f64)> {
     let sd = sums.sd()?;
     let n = sums.n as f64;
-    let half = student_t_quantile(0.975, n - 1.0) * sd / n.sqrt();
+    let half = t975(sums.n - 1) * sd / n.sqrt();
     Some((sums.mean() - half, sums.mean() + half))
 }
 

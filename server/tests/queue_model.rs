@@ -179,7 +179,7 @@ impl Model {
 
 /// Two times in three the newest lease (likely still valid), else any lease ever granted.
 fn pick(leases: &[(usize, String)], k: usize) -> (usize, String) {
-    let at = if k % 3 != 0 {
+    let at = if !k.is_multiple_of(3) {
         leases.len() - 1
     } else {
         (k / 3) % leases.len()

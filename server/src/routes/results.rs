@@ -10,6 +10,7 @@ use axum::http::header::CONTENT_TYPE;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sqlx::{Row, SqlitePool};
 use utoipa::ToSchema;
@@ -410,69 +411,72 @@ fn assemble(
         min: f64::NAN,
         max: f64::NAN,
     };
-    let mut out = Vec::with_capacity(points.len());
-    for (pid, idx, params) in points {
-        let (sp, se, sn, cracks, mut peak, mut e, mut nu) = match by_point.get(&pid) {
-            Some(r) => (
-                sums(r, 2),
-                sums(r, 6),
-                sums(r, 10),
-                crack_row(r, 14),
-                f64s(r.get::<&[u8], _>(23)),
-                f64s(r.get::<&[u8], _>(24)),
-                f64s(r.get::<&[u8], _>(25)),
-            ),
-            None => (
-                empty,
-                empty,
-                empty,
-                CrackRow::default(),
-                vec![],
-                vec![],
-                vec![],
-            ),
-        };
-        let fractions = (cracks.total > 0).then(|| {
-            let t = cracks.total as f64;
-            let kinds = [
-                ("intraphase", cracks.intraphase),
-                ("homophase", cracks.homophase),
-                ("interphase", cracks.interphase),
-            ];
-            CrackFractions {
-                by_kind: kinds
-                    .iter()
-                    .map(|(k, m)| (k.to_string(), (m.mode_i + m.mode_ii + m.mixed) as f64 / t))
+    // Points are independent: fit them in parallel (order is kept).
+    let out = points
+        .into_par_iter()
+        .map(|(pid, idx, params)| {
+            let (sp, se, sn, cracks, mut peak, mut e, mut nu) = match by_point.get(&pid) {
+                Some(r) => (
+                    sums(r, 2),
+                    sums(r, 6),
+                    sums(r, 10),
+                    crack_row(r, 14),
+                    f64s(r.get::<&[u8], _>(23)),
+                    f64s(r.get::<&[u8], _>(24)),
+                    f64s(r.get::<&[u8], _>(25)),
+                ),
+                None => (
+                    empty,
+                    empty,
+                    empty,
+                    CrackRow::default(),
+                    vec![],
+                    vec![],
+                    vec![],
+                ),
+            };
+            let fractions = (cracks.total > 0).then(|| {
+                let t = cracks.total as f64;
+                let kinds = [
+                    ("intraphase", cracks.intraphase),
+                    ("homophase", cracks.homophase),
+                    ("interphase", cracks.interphase),
+                ];
+                CrackFractions {
+                    by_kind: kinds
+                        .iter()
+                        .map(|(k, m)| (k.to_string(), (m.mode_i + m.mode_ii + m.mixed) as f64 / t))
+                        .collect(),
+                    by_mode: [
+                        ("mode_i", kinds.iter().map(|(_, m)| m.mode_i).sum::<u64>()),
+                        ("mode_ii", kinds.iter().map(|(_, m)| m.mode_ii).sum::<u64>()),
+                        ("mixed", kinds.iter().map(|(_, m)| m.mixed).sum::<u64>()),
+                    ]
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), v as f64 / t))
                     .collect(),
-                by_mode: [
-                    ("mode_i", kinds.iter().map(|(_, m)| m.mode_i).sum::<u64>()),
-                    ("mode_ii", kinds.iter().map(|(_, m)| m.mode_ii).sum::<u64>()),
-                    ("mixed", kinds.iter().map(|(_, m)| m.mixed).sum::<u64>()),
-                ]
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v as f64 / t))
-                .collect(),
-            }
-        });
-        let weibull = stats::weibull_mle(&peak).map(|w| WeibullOut {
-            modulus: w.modulus,
-            scale_mpa: w.scale,
-        });
-        out.push(PointStats {
-            point: pid,
-            index: idx,
-            params: serde_json::from_str(&params)
-                .map_err(|e| AppError::Internal(format!("point {pid} params: {e}")))?,
-            n: sp.n,
-            peak_stress_mpa: stats::describe(&sp, &mut peak),
-            youngs_modulus_gpa: stats::describe(&se, &mut e),
-            poisson_ratio: stats::describe(&sn, &mut nu),
-            weibull,
-            cracks,
-            cracks_per_realization: (sp.n > 0).then(|| cracks.total as f64 / sp.n as f64),
-            crack_fractions: fractions,
-        });
-    }
+                }
+            });
+            let weibull = stats::weibull_mle(&peak).map(|w| WeibullOut {
+                modulus: w.modulus,
+                scale_mpa: w.scale,
+            });
+            Ok(PointStats {
+                point: pid,
+                index: idx,
+                params: serde_json::from_str(&params)
+                    .map_err(|e| AppError::Internal(format!("point {pid} params: {e}")))?,
+                n: sp.n,
+                peak_stress_mpa: stats::describe(&sp, &mut peak),
+                youngs_modulus_gpa: stats::describe(&se, &mut e),
+                poisson_ratio: stats::describe(&sn, &mut nu),
+                weibull,
+                cracks,
+                cracks_per_realization: (sp.n > 0).then(|| cracks.total as f64 / sp.n as f64),
+                crack_fractions: fractions,
+            })
+        })
+        .collect::<AppResult<Vec<_>>>()?;
     Ok(StatsResponse {
         sweep: id,
         axes,

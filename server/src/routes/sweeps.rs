@@ -271,22 +271,25 @@ pub async fn insert_sweep(
     Ok(id)
 }
 
+/// name, points, jobs, created, updated, cancelled, last result, last running update.
+type StatusRow = (
+    String,
+    i64,
+    i64,
+    i64,
+    i64,
+    Option<i64>,
+    Option<i64>,
+    Option<i64>,
+);
+
 /// The status of one sweep from the read pool, or `None` when it does not exist.
 pub async fn load_status(
     pool: &SqlitePool,
     id: i64,
     now: i64,
 ) -> Result<Option<SweepStatus>, sqlx::Error> {
-    let row: Option<(
-        String,
-        i64,
-        i64,
-        i64,
-        i64,
-        Option<i64>,
-        Option<i64>,
-        Option<i64>,
-    )> = sqlx::query_as(
+    let row: Option<StatusRow> = sqlx::query_as(
         "SELECT name, points, jobs, created_at, updated_at, cancelled_at,
                 (SELECT MAX(created_at) FROM results WHERE sweep_id = s.id),
                 (SELECT MAX(updated_at) FROM jobs WHERE sweep_id = s.id AND state = 'running')

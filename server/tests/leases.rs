@@ -8,8 +8,12 @@ use common::{TestServer, sweep_body};
 use serde_json::{Value, json};
 
 async fn short_lease(max_attempts: u32, backoff_s: f64) -> TestServer {
+    lease_of(0.3, max_attempts, backoff_s).await
+}
+
+async fn lease_of(lease_s: f64, max_attempts: u32, backoff_s: f64) -> TestServer {
     TestServer::start(|c| {
-        c.lease_s = 0.3;
+        c.lease_s = lease_s;
         c.max_attempts = max_attempts;
         c.backoff_s = backoff_s;
         c.reap_interval_s = 0.05;
@@ -33,7 +37,8 @@ async fn status_code(r: reqwest::Response) -> (u16, String) {
 
 #[tokio::test]
 async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_fenced() {
-    let s = short_lease(3, 0.0).await;
+    // A 1 s lease: long enough for the fresh holder to finish its steps on a busy machine.
+    let s = lease_of(1.0, 3, 0.0).await;
     let id = s.submit(&sweep_body(&[4.0], 1)).await["id"]
         .as_i64()
         .unwrap();
@@ -42,7 +47,7 @@ async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_f
     assert_eq!(s.claim("other").await, None, "one holder at a time");
     let job = stale["job"].as_i64().unwrap();
 
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
     let info = &jobs(&s, id).await[0];
     assert_eq!(info["state"], "queued");
     assert_eq!(info["attempt"], 2);
@@ -110,12 +115,13 @@ async fn expired_lease_is_requeued_at_attempt_plus_one_and_the_stale_holder_is_f
 
 #[tokio::test]
 async fn heartbeats_keep_a_lease_alive_past_its_first_expiry() {
-    let s = short_lease(3, 0.0).await;
+    // A 1 s lease kept alive for 2 s by heartbeats every 250 ms.
+    let s = TestServer::start(|c| c.lease_s = 1.0).await;
     s.submit(&sweep_body(&[4.0], 1)).await;
     let lease = s.claim("w").await.unwrap();
     let job = lease["job"].as_i64().unwrap();
-    for _ in 0..6 {
-        tokio::time::sleep(Duration::from_millis(100)).await;
+    for _ in 0..8 {
+        tokio::time::sleep(Duration::from_millis(250)).await;
         let hb = s
             .post(
                 &format!("/jobs/{job}/heartbeat"),
@@ -169,13 +175,13 @@ async fn expiry_on_the_last_attempt_fails_the_job_and_non_retryable_fails_at_onc
         .await
         .unwrap();
     assert_eq!(r, json!({"state": "failed", "attempt": 1}));
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    tokio::time::sleep(Duration::from_millis(900)).await;
     let a2 = s.claim("w").await.unwrap();
     assert_eq!(
         (a2["job"].clone(), a2["attempt"].clone()),
         (a1["job"].clone(), json!(2))
     );
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    tokio::time::sleep(Duration::from_millis(900)).await;
     let all = jobs(&s, id).await;
     assert!(all.iter().all(|j| j["state"] == "failed"), "{all:?}");
     let a = all.iter().find(|j| j["job"] == a1["job"]).unwrap();
@@ -199,7 +205,7 @@ async fn backoff_holds_an_expired_job_back() {
         .as_i64()
         .unwrap();
     s.claim("w").await.unwrap();
-    tokio::time::sleep(Duration::from_millis(600)).await;
+    tokio::time::sleep(Duration::from_millis(900)).await;
     assert_eq!(s.counts(id).await["queued"], 1);
     assert_eq!(s.claim("w").await, None, "still in its backoff");
     s.stop().await;

@@ -165,8 +165,8 @@ mod tests {
     }
 
     #[test]
-    fn sobol_unscrambled_starts_with_the_known_points() {
-        // Dimension 1 is van der Corput: 0, 1/2, 3/4, 1/4, ...; dimension 2: 0, 1/2, 1/4, 3/4.
+    fn sobol_direction_numbers_start_as_published() {
+        // Dimension 1 is van der Corput (v_k = 2^-(k+1)); dimension 2 starts m = 1, 3.
         let dirs1 = directions(0);
         let dirs2 = directions(1);
         assert_eq!(dirs1[0], 1 << 31);

@@ -338,11 +338,13 @@ pub(crate) fn cohesive_chunk(
             0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
             dqx * ex + dqy * ey,
         ];
-        if status[i] == ELASTIC && fracture && !want_energy {
-            if let Some(t) = pre_peak_tractions(law, kc.k, &o, &s) {
-                force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
-                continue;
-            }
+        if status[i] == ELASTIC
+            && fracture
+            && !want_energy
+            && let Some(t) = pre_peak_tractions(law, kc.k, &o, &s)
+        {
+            force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+            continue;
         }
         let st = &mut soft[i];
         let dmax_in = if status[i] == SOFTENING {

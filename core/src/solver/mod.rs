@@ -602,7 +602,7 @@ impl Solver {
 
     /// One explicit step: cohesive → triangles → contact → hooks → integrate → monitors.
     pub fn step(&mut self) -> Result<(), SolverError> {
-        let energy_due = self.step % self.params.energy_interval == 0;
+        let energy_due = self.step.is_multiple_of(self.params.energy_interval);
 
         let t0 = Instant::now();
         let joints = self.cohesive_stage(energy_due);

@@ -4,6 +4,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use grainfrac_core::grains::regularization::edge_limit;
 use grainfrac_core::mesh::{MeshedSpecimen, triangle_angles_deg};
 use grainfrac_core::scene::{GrainModel, Specimen};
 use grainfrac_core::{BoundaryKind, Scene};
@@ -255,10 +256,12 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             // Regularization: every edge under sel is one the refusal rules kept (and counted).
             let reg = &m.report.regularization;
             if reg.enabled {
+                // Under sel (rim facets: under min(sel, h/2), see `edge_limit`).
                 let short = cells_of
                     .keys()
                     .filter(|&&(a, b)| {
-                        dist(gs.vertices[a as usize], gs.vertices[b as usize]) < reg.sel_mm
+                        dist(gs.vertices[a as usize], gs.vertices[b as usize])
+                            < edge_limit(gs, reg.sel_mm, a, b)
                     })
                     .count();
                 assert_eq!(
@@ -296,14 +299,16 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
         }
     }
 
-    // Angles: the scene's minimum everywhere except next to (within h of) a sharper grain
-    // corner.
+    // Angles: the scene's minimum everywhere except next to (within h of) a grain corner that
+    // is sharper or not much blunter (1.5×): spade does not split the segments of an input
+    // angle near its apex, so a corner close to the limit leaves triangles a little under it.
     let target = scene.mesh.min_angle_deg;
     let sharp: Vec<[f64; 2]> = gs
         .corner_angles_deg()
         .into_iter()
-        .filter(|c| c.2 < target)
+        .filter(|c| c.2 < 1.5 * target)
         .map(|c| gs.vertices[c.1 as usize])
+        .chain(short_edge_midpoints(scene, m))
         .collect();
     let mut mins = Vec::with_capacity(tri.triangles.len());
     for tr in &tri.triangles {
@@ -316,7 +321,7 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
             let cen = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0];
             assert!(
                 sharp.iter().any(|&s| dist(s, cen) <= h),
-                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner"
+                "triangle with a {min:.2}° angle at {cen:?} is not next to a sharp corner or short edge"
             );
         }
     }
@@ -324,12 +329,38 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
     sorted.sort_by(f64::total_cmp);
     let p05 = sorted[((0.05 * (sorted.len() - 1) as f64).round()) as usize];
     // At the default target (25°) and above the 5th percentile reaches 30°; a lower target
-    // refines less, and the percentile keeps 5° above it.
-    let p05_floor = if target >= 25.0 { 30.0 } else { target + 5.0 };
+    // refines less, and the percentile keeps 5° above it. Below d/h = 2 (under about 12
+    // triangles per grain) the grain shapes set the distribution: the target is the floor.
+    let coarse = m.grains.model == GrainModel::Voronoi && scene.grains.mean_size_mm < 2.0 * h;
+    let p05_floor = if coarse {
+        target
+    } else if target >= 25.0 {
+        30.0
+    } else {
+        target + 5.0
+    };
     assert!(p05 >= p05_floor, "5th-percentile angle {p05} < {p05_floor}");
     assert_eq!(m.report.triangles, tri.triangles.len());
     assert_eq!(m.report.cohesive_elements, mesh.n_cohesive());
     mins
+}
+
+/// Midpoints of grain edges shorter than Neper's sel (those regularization kept, or all of them
+/// when it is off): tiny features that no mesher can surround with good triangles.
+fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
+    let gs = &m.grains.structure;
+    if gs.n_grains() <= 1 {
+        return Vec::new();
+    }
+    let sel = 0.125
+        * scene.grains.regularization.rsel
+        * (scene.specimen.area_mm2() / gs.n_grains() as f64).sqrt();
+    gs.edges()
+        .into_iter()
+        .map(|(a, b)| (gs.vertices[a as usize], gs.vertices[b as usize]))
+        .filter(|&(p, q)| dist(p, q) < sel)
+        .map(|(p, q)| [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])])
+        .collect()
 }
 
 // ---- Contact test helpers ----

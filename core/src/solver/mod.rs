@@ -1085,3 +1085,57 @@ impl Solver {
         self.timers = StageTimers::default();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_solver_can_move_to_a_worker_thread() {
+        fn assert_send<T: Send>() {}
+        assert_send::<Solver>();
+    }
+
+    #[test]
+    fn crack_counts_follow_kind_and_mode() {
+        let mesh = FdemMesh::from_triangulation(&crate::topology::structured_rectangle(
+            0.002, 0.002, 1, 1,
+        ));
+        let phase = PhaseMaterial {
+            density_kg_m3: 2700.0,
+            youngs_modulus_pa: 70e9,
+            poisson_ratio: 0.25,
+        };
+        let joint = CohesiveLaw {
+            tensile_strength_pa: 5e6,
+            cohesion_pa: 20e6,
+            tan_friction: 0.6,
+            fracture_energy_i_j_m2: 1e-3,
+            fracture_energy_ii_j_m2: 1e-2,
+        };
+        let mut s = Solver::new(
+            &mesh,
+            &Materials::single(phase, joint),
+            SolverParams::default(),
+        )
+        .unwrap();
+        // Pull the two triangles apart along the diagonal's normal: one mode I crack.
+        let c = &s.coh[0];
+        let [ap, aq, _, _] = c.nodes.map(|n| n as usize);
+        let (ex, ey) = (s.x[aq] - s.x[ap], s.y[aq] - s.y[ap]);
+        let len = ex.hypot(ey);
+        let (nx, ny) = (ey / len, -ex / len);
+        let b = mesh.coh_tris[0][1] as usize;
+        for n in FdemMesh::tri_nodes(b) {
+            s.vx[n] = 5.0 * nx;
+            s.vy[n] = 5.0 * ny;
+        }
+        s.run(2000).unwrap();
+        let counts = s.crack_counts();
+        assert_eq!(counts.total, 1);
+        assert_eq!(counts.intraphase.mode_i, 1);
+        let b = s.broken_joints()[0];
+        assert!(b.time_s > 0.0 && b.time_s < s.time_s() && b.mode == FailureMode::ModeI);
+        assert!(s.is_broken(0) && s.damage(0) >= 1.0);
+    }
+}

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use grainfrac_core::Scene;
 use grainfrac_core::mesh::mesh_scene;
-use grainfrac_core::solver::{Hook, Loads, Platen, Solver, StageTimers};
+use grainfrac_core::solver::{Hook, Loads, Platen, Solver, StageTimers, cosine_ramp};
 use grainfrac_core::topology::FdemMesh;
 
 const RUNS: usize = 5;
@@ -56,12 +56,7 @@ struct Press {
 
 impl Hook for Press {
     fn apply_loads(&mut self, s: &Solver, loads: &mut Loads) {
-        let t = s.time_s();
-        let f = if t >= self.ramp {
-            1.0
-        } else {
-            0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp).cos())
-        };
+        let f = cosine_ramp(s.time_s(), self.ramp);
         loads.platens[1].velocity = [0.0, -self.v * f];
     }
 }

@@ -10,7 +10,9 @@
 //!      ▲ ▲ ▲ ▲ ▲ ▲ fixed                          ▲ ▲ ▲ ▲ ▲ ▲ sticking wall
 //! ```
 
-use grainfrac_core::solver::setups::{jittered_rectangle, layered_rectangle, nodes_where};
+use grainfrac_core::solver::setups::{
+    column_supports, jittered_rectangle, layered_rectangle, nodes_where,
+};
 use grainfrac_core::solver::{
     Axis, CohesiveLaw, Materials, PhaseMaterial, Solver, SolverError, SolverParams, VelocityBc,
     VelocityRamp,
@@ -46,23 +48,8 @@ fn compress(
     v: f64,
     duration: f64,
 ) -> Solver {
-    let h = mesh.node_y.iter().copied().fold(0.0, f64::max);
     let mut s = Solver::new(mesh, materials, params).unwrap();
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(mesh, |_, y| y < EPS),
-        Axis::Y,
-        0.0,
-    ));
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(mesh, |x, y| x < EPS && y < EPS),
-        Axis::X,
-        0.0,
-    ));
-    let top = s.add_velocity_bc(VelocityBc::new(
-        nodes_where(mesh, |_, y| y > h - EPS),
-        Axis::Y,
-        0.0,
-    ));
+    let top = column_supports(&mut s);
     s.add_hook(VelocityRamp {
         bc: top,
         target_m_s: -v,
@@ -248,21 +235,7 @@ fn penalty_1000_times_e_fractures_stably() {
         ..SolverParams::default()
     };
     let mut s = Solver::new(&mesh, &materials, params).unwrap();
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y < EPS),
-        Axis::Y,
-        0.0,
-    ));
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |x, y| x < EPS && y < EPS),
-        Axis::X,
-        0.0,
-    ));
-    let top = s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y > 0.01 - EPS),
-        Axis::Y,
-        0.0,
-    ));
+    let top = column_supports(&mut s);
     s.add_hook(VelocityRamp {
         bc: top,
         target_m_s: 0.05,

@@ -16,7 +16,7 @@
 use grainfrac_core::solver::analytical::friction_stopping_distance;
 use grainfrac_core::solver::setups::nodes_where;
 use grainfrac_core::solver::{
-    CohesiveLaw, Hook, Loads, Materials, PhaseMaterial, Platen, Solver, SolverParams,
+    CohesiveLaw, Hook, Loads, Materials, PhaseMaterial, Platen, Solver, SolverParams, cosine_ramp,
 };
 use grainfrac_core::topology::{FdemMesh, Triangulation, structured_rectangle};
 
@@ -201,12 +201,7 @@ struct Press {
 
 impl Hook for Press {
     fn apply_loads(&mut self, s: &Solver, loads: &mut Loads) {
-        let t = s.time_s();
-        let f = if t >= self.ramp {
-            1.0
-        } else {
-            0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp).cos())
-        };
+        let f = cosine_ramp(s.time_s(), self.ramp);
         loads.platens[self.platen].velocity = [0.0, -self.v * f];
     }
 }

@@ -14,10 +14,10 @@
 //! ```
 
 use grainfrac_core::solver::analytical::mode_i_dissipation;
-use grainfrac_core::solver::setups::{layered_rectangle, nodes_where};
+use grainfrac_core::solver::setups::{column_supports, layered_rectangle};
 use grainfrac_core::solver::{
-    Axis, CohesiveLaw, Control, FailureMode, Hook, Materials, PhaseMaterial, Solver, SolverParams,
-    VelocityBc, VelocityRamp,
+    CohesiveLaw, Control, FailureMode, Hook, Materials, PhaseMaterial, Solver, SolverParams,
+    VelocityRamp,
 };
 use grainfrac_core::topology::BoundaryKind;
 
@@ -66,22 +66,7 @@ fn direct_tension_peaks_at_ft_and_dissipates_gi_times_length() {
         interphase: weak,
     };
     let mut s = Solver::new(&mesh, &materials, SolverParams::default()).unwrap();
-    let eps = 1e-9;
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y < eps),
-        Axis::Y,
-        0.0,
-    ));
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |x, y| x < eps && y < eps),
-        Axis::X,
-        0.0,
-    ));
-    let top = s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y > h - eps),
-        Axis::Y,
-        0.0,
-    ));
+    let top = column_supports(&mut s);
     let c = (70e9f64 / 2700.0).sqrt();
     s.add_hook(VelocityRamp {
         bc: top,

@@ -14,9 +14,9 @@
 //! ```
 
 use grainfrac_core::solver::analytical::{remove_joint_compliance, uniaxial_equivalents};
-use grainfrac_core::solver::setups::nodes_where;
+use grainfrac_core::solver::setups::{column_supports, nodes_where};
 use grainfrac_core::solver::{
-    Axis, CohesiveLaw, Hook, Loads, Materials, PhaseMaterial, Solver, SolverParams, VelocityBc,
+    CohesiveLaw, Hook, Loads, Materials, PhaseMaterial, Solver, SolverParams,
 };
 use grainfrac_core::topology::{FdemMesh, structured_rectangle};
 
@@ -67,21 +67,7 @@ fn measure(penalty_factor: f64) -> (f64, f64, f64) {
     };
     let mut s = Solver::new(&mesh, &Materials::single(phase, joint), params).unwrap();
     let eps = 1e-9;
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y < eps),
-        Axis::Y,
-        0.0,
-    ));
-    s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |x, y| x < eps && y < eps),
-        Axis::X,
-        0.0,
-    ));
-    let top = s.add_velocity_bc(VelocityBc::new(
-        nodes_where(&mesh, |_, y| y > H - eps),
-        Axis::Y,
-        0.0,
-    ));
+    let top = column_supports(&mut s);
     let c = (E / 2700.0).sqrt();
     let t_load = 20.0 * H / c;
     let strain = 1e-4;

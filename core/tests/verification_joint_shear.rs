@@ -17,7 +17,7 @@ use grainfrac_core::solver::analytical::joint_shear_strength;
 use grainfrac_core::solver::setups::{boundary_edges_where, layered_rectangle};
 use grainfrac_core::solver::{
     Axis, CohesiveLaw, Control, FailureMode, FollowerPressure, Hook, Loads, Materials,
-    PhaseMaterial, Solver, SolverParams, VelocityBc,
+    PhaseMaterial, Solver, SolverParams, VelocityBc, cosine_ramp,
 };
 use grainfrac_core::topology::FdemMesh;
 
@@ -34,11 +34,7 @@ struct Shear {
 impl Hook for Shear {
     fn apply_loads(&mut self, s: &Solver, loads: &mut Loads) {
         let t = (s.time_s() - self.start).max(0.0);
-        loads.bcs[self.bc].velocity_m_s = if t >= self.ramp {
-            self.v
-        } else {
-            0.5 * self.v * (1.0 - (std::f64::consts::PI * t / self.ramp).cos())
-        };
+        loads.bcs[self.bc].velocity_m_s = self.v * cosine_ramp(t, self.ramp);
     }
 
     fn end_of_step(&mut self, s: &Solver) -> Control {

@@ -87,6 +87,16 @@ pub trait Hook: Send {
     }
 }
 
+/// The smooth start of PHYSICS.md §6: ½(1 − cos(πt/T)) rising from 0 to 1 over `ramp_s`, then 1
+/// (a ramp of 0 s is 1 at once).
+pub fn cosine_ramp(t: f64, ramp_s: f64) -> f64 {
+    if t >= ramp_s {
+        1.0
+    } else {
+        0.5 * (1.0 - (std::f64::consts::PI * t / ramp_s).cos())
+    }
+}
+
 /// Ramp a BC's velocity from 0 to `target_m_s` with a cosine start over `ramp_s` (PHYSICS.md §6),
 /// then hold it.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,11 +112,7 @@ pub struct VelocityRamp {
 impl VelocityRamp {
     /// Velocity at time `t`, m/s.
     pub fn velocity_at(&self, t: f64) -> f64 {
-        if t >= self.ramp_s {
-            self.target_m_s
-        } else {
-            0.5 * self.target_m_s * (1.0 - (std::f64::consts::PI * t / self.ramp_s).cos())
-        }
+        self.target_m_s * cosine_ramp(t, self.ramp_s)
     }
 }
 
@@ -127,12 +133,7 @@ pub struct ConstantLoads {
 
 impl Hook for ConstantLoads {
     fn apply_loads(&mut self, solver: &Solver, loads: &mut Loads) {
-        let t = solver.time_s();
-        let f = if t >= self.ramp_s {
-            1.0
-        } else {
-            0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp_s).cos())
-        };
+        let f = cosine_ramp(solver.time_s(), self.ramp_s);
         loads.nodal.extend(self.loads.iter().map(|l| NodalLoad {
             node: l.node,
             fx: f * l.fx,
@@ -156,12 +157,7 @@ pub struct FollowerPressure {
 
 impl Hook for FollowerPressure {
     fn apply_loads(&mut self, solver: &Solver, loads: &mut Loads) {
-        let t = solver.time_s();
-        let ramp = if t >= self.ramp_s {
-            1.0
-        } else {
-            0.5 * (1.0 - (std::f64::consts::PI * t / self.ramp_s).cos())
-        };
+        let ramp = cosine_ramp(solver.time_s(), self.ramp_s);
         let (x, y) = (solver.x(), solver.y());
         let half = 0.5 * ramp * self.pressure_pa * solver.params().thickness_m;
         for &(p, q) in &self.edges {

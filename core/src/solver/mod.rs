@@ -53,7 +53,7 @@ pub use cohesive::{BrokenJoint, FailureMode};
 pub use energy::EnergyAccumulator;
 pub use hooks::{
     Axis, ConstantLoads, Control, FollowerPressure, Hook, Loads, NodalLoad, VelocityBc,
-    VelocityRamp,
+    VelocityRamp, cosine_ramp,
 };
 pub use params::{CohesiveLaw, Materials, PhaseMaterial, SolverParams};
 pub use time_step::TimeStepInfo;

@@ -2,6 +2,8 @@
 
 use crate::topology::{FdemMesh, Triangulation, structured_rectangle};
 
+use super::{Axis, Solver, VelocityBc};
+
 /// Every node (all copies) whose initial position satisfies `keep(x, y)`, in index order.
 pub fn nodes_where(mesh: &FdemMesh, keep: impl Fn(f64, f64) -> bool) -> Vec<u32> {
     (0..mesh.n_nodes())
@@ -71,4 +73,24 @@ pub fn jittered_rectangle(
         }
     }
     tri
+}
+
+/// The supports of a column test: every node copy on the bottom (lowest y) fixed in y, those at
+/// the bottom-left corner also in x, and a y-velocity BC (at rest until a hook moves it) on every
+/// copy on the top. Returns the top BC's index.
+pub fn column_supports(solver: &mut Solver) -> usize {
+    let mesh = solver.mesh();
+    let fold = |v: &[f64], f: fn(f64, f64) -> f64, init: f64| v.iter().copied().fold(init, f);
+    let (x0, y0) = (
+        fold(&mesh.node_x, f64::min, f64::INFINITY),
+        fold(&mesh.node_y, f64::min, f64::INFINITY),
+    );
+    let y1 = fold(&mesh.node_y, f64::max, f64::NEG_INFINITY);
+    let eps = 1e-9 * (y1 - y0);
+    let bottom = nodes_where(mesh, |_, y| y < y0 + eps);
+    let corner = nodes_where(mesh, |x, y| x < x0 + eps && y < y0 + eps);
+    let top = nodes_where(mesh, |_, y| y > y1 - eps);
+    solver.add_velocity_bc(VelocityBc::new(bottom, Axis::Y, 0.0));
+    solver.add_velocity_bc(VelocityBc::new(corner, Axis::X, 0.0));
+    solver.add_velocity_bc(VelocityBc::new(top, Axis::Y, 0.0))
 }

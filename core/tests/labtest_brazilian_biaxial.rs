@@ -21,7 +21,11 @@ fn brazilian_disc_between_flat_platens_fails_in_tension() {
     let sigma = 2.0 * p.platen_force_n / (std::f64::consts::PI * 0.010 * 1.0) * 1e-6;
     assert!((sigma - s.peak_stress_mpa).abs() < 1e-9 * sigma);
     // The joint tensile strengths are 6–14 MPa; a disc fails at a fraction to ~2× of them.
-    assert!((3.0..30.0).contains(&s.peak_stress_mpa), "{}", s.peak_stress_mpa);
+    assert!(
+        (3.0..30.0).contains(&s.peak_stress_mpa),
+        "{}",
+        s.peak_stress_mpa
+    );
     assert!(s.cracks.total > 0);
     assert_eq!(s.youngs_modulus_gpa, 0.0, "no E from a disc");
 }

@@ -2,8 +2,8 @@
 
 mod labtest_support;
 
-use grainfrac_core::labtest::{RunOptions, run_scene};
 use grainfrac_core::Scene;
+use grainfrac_core::labtest::{RunOptions, run_scene};
 use labtest_support::*;
 
 #[test]
@@ -12,8 +12,14 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     let s = &r.summary;
     eprintln!(
         "ucs: peak {:.1} MPa, E {:.1} GPa, ν {:.3}, CI {:?}, CD {:?}, cracks {}, steps {}, {:.2e} el-steps/s",
-        s.peak_stress_mpa, s.youngs_modulus_gpa, s.poisson_ratio, s.crack_initiation_mpa,
-        s.crack_damage_mpa, s.cracks.total, s.steps, s.element_steps_per_s
+        s.peak_stress_mpa,
+        s.youngs_modulus_gpa,
+        s.poisson_ratio,
+        s.crack_initiation_mpa,
+        s.crack_damage_mpa,
+        s.cracks.total,
+        s.steps,
+        s.element_steps_per_s
     );
     assert_eq!(s.test, "ucs");
     assert_eq!(s.stopped_because, "post_peak_drop");
@@ -23,8 +29,16 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     assert!(last.axial_stress_mpa < 0.7 * s.peak_stress_mpa);
     assert!(s.cracks.total > 0);
     // Mineral moduli 34–95 GPa, joint compliance at p/E = 20: the aggregate lies in between.
-    assert!((40.0..90.0).contains(&s.youngs_modulus_gpa), "E = {}", s.youngs_modulus_gpa);
-    assert!((0.1..0.35).contains(&s.poisson_ratio), "ν = {}", s.poisson_ratio);
+    assert!(
+        (40.0..90.0).contains(&s.youngs_modulus_gpa),
+        "E = {}",
+        s.youngs_modulus_gpa
+    );
+    assert!(
+        (0.1..0.35).contains(&s.poisson_ratio),
+        "ν = {}",
+        s.poisson_ratio
+    );
     assert!(s.peak_stress_mpa > 10.0);
     let ci = s.crack_initiation_mpa.unwrap();
     assert!(ci > 0.0 && ci <= s.peak_stress_mpa);
@@ -46,11 +60,22 @@ fn elastic_single_phase_stiff_penalty_returns_input_e_and_nu() {
     v["loading"]["max_axial_strain"] = 6e-4.into();
     let r = run(&v);
     let s = &r.summary;
-    eprintln!("elastic: E {:.3} GPa, ν {:.4}", s.youngs_modulus_gpa, s.poisson_ratio);
+    eprintln!(
+        "elastic: E {:.3} GPa, ν {:.4}",
+        s.youngs_modulus_gpa, s.poisson_ratio
+    );
     assert_eq!(s.stopped_because, "max_axial_strain");
     assert_eq!(s.cracks.total, 0);
-    assert!((s.youngs_modulus_gpa / 70.0 - 1.0).abs() < 0.02, "E = {}", s.youngs_modulus_gpa);
-    assert!((s.poisson_ratio - 0.25).abs() < 0.02, "ν = {}", s.poisson_ratio);
+    assert!(
+        (s.youngs_modulus_gpa / 70.0 - 1.0).abs() < 0.02,
+        "E = {}",
+        s.youngs_modulus_gpa
+    );
+    assert!(
+        (s.poisson_ratio - 0.25).abs() < 0.02,
+        "ν = {}",
+        s.poisson_ratio
+    );
     assert_summary_matches_curve(&r, 0.0);
     assert_eq!(s.crack_damage_mpa, None, "no dilatancy without cracks");
 }
@@ -68,9 +93,17 @@ fn direct_tension_peaks_near_the_joint_tensile_strength() {
     assert_summary_matches_curve(&r, 0.0);
     // A crack path through a random mesh zigzags: its joints are inclined to the load and
     // hold somewhat more than f_t in mixed mode; it cannot be far off f_t either way.
-    assert!(s.peak_stress_mpa > 2.5 && s.peak_stress_mpa < 7.5, "{}", s.peak_stress_mpa);
+    assert!(
+        s.peak_stress_mpa > 2.5 && s.peak_stress_mpa < 7.5,
+        "{}",
+        s.peak_stress_mpa
+    );
     // The lateral sides draw in: ν measured with the tension sign convention.
-    assert!((0.1..0.35).contains(&s.poisson_ratio), "ν = {}", s.poisson_ratio);
+    assert!(
+        (0.1..0.35).contains(&s.poisson_ratio),
+        "ν = {}",
+        s.poisson_ratio
+    );
     let last = r.curve.points.last().unwrap();
     assert!(last.lateral_strain < 0.0 || s.cracks.total > 0);
 }
@@ -79,8 +112,12 @@ fn direct_tension_peaks_near_the_joint_tensile_strength() {
 fn ucs_of_a_homogeneous_elastic_brittle_specimen_scales_with_strength() {
     // Doubling f_t and c and quadrupling G keeps the cohesive length E·G/f_t² and so the whole
     // quasi-static problem self-similar: every stress doubles, UCS included.
-    let a = run(&homogeneous("ucs", 4.0, 12.0, 4.0)).summary.peak_stress_mpa;
-    let b = run(&homogeneous("ucs", 8.0, 24.0, 16.0)).summary.peak_stress_mpa;
+    let a = run(&homogeneous("ucs", 4.0, 12.0, 4.0))
+        .summary
+        .peak_stress_mpa;
+    let b = run(&homogeneous("ucs", 8.0, 24.0, 16.0))
+        .summary
+        .peak_stress_mpa;
     eprintln!("UCS {a:.2} MPa → {b:.2} MPa (ratio {:.3})", b / a);
     assert!((b / a - 2.0).abs() < 0.2, "ratio {}", b / a);
 }
@@ -103,7 +140,9 @@ fn cancellation_and_step_limit_stop_the_run_with_their_reason() {
         &scene,
         RunOptions {
             cancel: Some(flag),
-            progress: Some(Box::new(|_p: &grainfrac_core::labtest::Progress| calls += 1)),
+            progress: Some(Box::new(|_p: &grainfrac_core::labtest::Progress| {
+                calls += 1
+            })),
             ..RunOptions::default()
         },
     )

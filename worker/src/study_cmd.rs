@@ -95,13 +95,19 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
                 x = x.min(0.9);
             }
             *slot = x.into();
-            plan.push((axis.to_string(), f, Scene::from_value(&v).map_err(|e| e.to_string())));
+            plan.push((
+                axis.to_string(),
+                f,
+                Scene::from_value(&v).map_err(|e| e.to_string()),
+            ));
         }
     }
     let mut rows = Vec::new();
     for (axis, factor, sc) in plan {
         let value = match &sc {
-            Ok(s) if axis != "reference" => get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0),
+            Ok(s) if axis != "reference" => {
+                get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0)
+            }
             _ => 0.0,
         };
         let row = match sc {
@@ -142,9 +148,10 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
         };
         rows.push(row);
     }
-    let reference = rows[0].summary.clone().ok_or_else(|| {
-        CliError::Failed(format!("the reference run failed: {}", rows[0].note))
-    })?;
+    let reference = rows[0]
+        .summary
+        .clone()
+        .ok_or_else(|| CliError::Failed(format!("the reference run failed: {}", rows[0].note)))?;
     fs::write(args.out.join("study.csv"), study_csv(&rows, &reference)).map_err(failed)?;
     let md = study_markdown(&rows, &reference);
     fs::write(args.out.join("study.md"), &md).map_err(failed)?;
@@ -240,7 +247,9 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
 
 /// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
-    const COLOURS: [&str; 6] = ["#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+    const COLOURS: [&str; 6] = [
+        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
+    ];
     let pts: Vec<(usize, f64, [f64; 3])> = rows
         .iter()
         .filter_map(|r| {
@@ -254,15 +263,28 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
         })
         .collect();
     let (w, h, pad) = (300.0, 240.0, 50.0);
-    let tmin = pts.iter().map(|p| p.1).fold(f64::MAX, f64::min).log10().floor();
-    let tmax = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max).log10().ceil();
+    let tmin = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::MAX, f64::min)
+        .log10()
+        .floor();
+    let tmax = pts
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::MIN, f64::max)
+        .log10()
+        .ceil();
     let tmax = if tmax <= tmin { tmin + 1.0 } else { tmax };
     let mut out = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n",
         3.0 * (w + pad) + pad + 190.0,
         h + 2.0 * pad
     );
-    for (k, name) in ["Young's modulus", "peak stress", "crack count"].iter().enumerate() {
+    for (k, name) in ["Young's modulus", "peak stress", "crack count"]
+        .iter()
+        .enumerate()
+    {
         let x0 = pad + k as f64 * (w + pad);
         let emax = pts
             .iter()
@@ -319,4 +341,86 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
     }
     out.push_str("</svg>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary(e: f64, peak: f64, cracks: u64, wall: f64) -> Summary {
+        let v = serde_json::json!({
+            "version": 1, "test": "ucs", "seed": 1, "realization": 0, "grains": 1,
+            "triangles": 1, "cohesive_elements": 1, "nodes": 3, "steps": 10,
+            "time_step_s": 1e-9, "wall_s": wall, "element_steps_per_s": 1.0,
+            "peak_stress_mpa": peak, "strain_at_peak": 0.001, "youngs_modulus_gpa": e,
+            "poisson_ratio": 0.25, "crack_initiation_mpa": null, "crack_damage_mpa": null,
+            "cracks": {"intraphase": {"mode_i": cracks, "mode_ii": 0, "mixed": 0},
+                       "homophase": {"mode_i": 0, "mode_ii": 0, "mixed": 0},
+                       "interphase": {"mode_i": 0, "mode_ii": 0, "mixed": 0}, "total": cracks},
+            "energy": {"external_j": 0.0, "strain_j": 0.0, "kinetic_j": 0.0, "damping_j": 0.0,
+                       "fracture_j": 0.0, "friction_j": 0.0, "contact_j": 0.0,
+                       "balance_error": 0.0},
+            "stopped_because": "post_peak_drop", "scene": {}, "core_version": "0"
+        });
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn relative_errors_against_the_reference() {
+        assert_eq!(rel_err(110.0, 100.0), 0.1);
+        assert_eq!(rel_err(0.0, 0.0), 0.0);
+        assert!(rel_err(1.0, 0.0).is_infinite());
+        let r = summary(70.0, 200.0, 100, 10.0);
+        let rows = vec![
+            StudyRow {
+                axis: "reference".into(),
+                factor: 1.0,
+                value: 0.0,
+                summary: Some(r.clone()),
+                note: String::new(),
+            },
+            StudyRow {
+                axis: "numerics.mass_scaling".into(),
+                factor: 4.0,
+                value: 4.0,
+                summary: Some(summary(63.0, 220.0, 150, 5.0)),
+                note: String::new(),
+            },
+            StudyRow {
+                axis: "mesh.element_size_mm".into(),
+                factor: 2.0,
+                value: 1.0,
+                summary: None,
+                note: "skipped: too coarse".into(),
+            },
+        ];
+        let csv = study_csv(&rows, &r);
+        let line = csv.lines().nth(2).unwrap();
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[0], "numerics.mass_scaling");
+        assert!(
+            (f[8].parse::<f64>().unwrap() - 0.1).abs() < 1e-12,
+            "E error"
+        );
+        assert!(
+            (f[9].parse::<f64>().unwrap() - 0.1).abs() < 1e-12,
+            "peak error"
+        );
+        assert!(
+            (f[10].parse::<f64>().unwrap() - 0.5).abs() < 1e-12,
+            "crack error"
+        );
+        assert!(csv.lines().nth(3).unwrap().contains("skipped"));
+        let md = study_markdown(&rows, &r);
+        assert!(
+            md.contains("| numerics.mass_scaling | 4 | 4.0000 | 5.0 | 2.00 |"),
+            "{md}"
+        );
+        let svg = study_svg(&rows, &r);
+        assert_eq!(
+            svg.matches("<circle").count(),
+            2 * 3 + 6,
+            "two runs × three panels + legend"
+        );
+    }
 }

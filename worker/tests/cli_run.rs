@@ -47,7 +47,11 @@ fn h5dump(args: &[&str], file: &Path) -> String {
         .unwrap_or_else(|e| {
             panic!("h5dump is needed to check result.h5 independently ({e}): install hdf5-tools (Debian: apt-get install hdf5-tools)")
         });
-    assert!(o.status.success(), "h5dump {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "h5dump {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8(o.stdout).unwrap()
 }
 
@@ -64,16 +68,38 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     let summary: grainfrac_core::Summary = serde_json::from_str(&text).unwrap();
     let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
     for field in [
-        "version", "test", "seed", "realization", "grains", "triangles", "cohesive_elements",
-        "nodes", "steps", "time_step_s", "wall_s", "element_steps_per_s", "peak_stress_mpa",
-        "strain_at_peak", "youngs_modulus_gpa", "poisson_ratio", "crack_initiation_mpa",
-        "crack_damage_mpa", "cracks", "energy", "stopped_because", "scene", "core_version",
+        "version",
+        "test",
+        "seed",
+        "realization",
+        "grains",
+        "triangles",
+        "cohesive_elements",
+        "nodes",
+        "steps",
+        "time_step_s",
+        "wall_s",
+        "element_steps_per_s",
+        "peak_stress_mpa",
+        "strain_at_peak",
+        "youngs_modulus_gpa",
+        "poisson_ratio",
+        "crack_initiation_mpa",
+        "crack_damage_mpa",
+        "cracks",
+        "energy",
+        "stopped_because",
+        "scene",
+        "core_version",
     ] {
         assert!(raw.get(field).is_some(), "summary.json lacks {field}");
     }
     assert_eq!(summary.stopped_because, "post_peak_drop");
     assert!(summary.cracks.total > 0);
-    assert_eq!(raw["scene"]["numerics"]["time_step_safety"], 0.3, "defaults echoed");
+    assert_eq!(
+        raw["scene"]["numerics"]["time_step_safety"], 0.3,
+        "defaults echoed"
+    );
 
     let csv = std::fs::read_to_string(out.join("curve.csv")).unwrap();
     let mut lines = csv.lines();
@@ -96,12 +122,25 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     assert!(layout.contains("(0): 1"), "{layout}");
     let head = h5dump(&["-H"], &h5);
     for path in [
-        "GROUP \"mesh\"", "DATASET \"nodes\"", "DATASET \"triangles\"", "DATASET \"triangle_grain\"",
-        "DATASET \"triangle_phase\"", "GROUP \"cohesive\"", "DATASET \"kind\"", "GROUP \"curve\"",
-        "DATASET \"axial_stress_mpa\"", "GROUP \"snapshots\"", "GROUP \"0000\"",
-        "DATASET \"displacement\"", "DATASET \"stress\"", "DATASET \"damage\"",
-        "DATASET \"broken_mode\"", "GROUP \"cracks\"", "DATASET \"time_s\"",
-        "ATTRIBUTE \"scene\"", "ATTRIBUTE \"core_version\"",
+        "GROUP \"mesh\"",
+        "DATASET \"nodes\"",
+        "DATASET \"triangles\"",
+        "DATASET \"triangle_grain\"",
+        "DATASET \"triangle_phase\"",
+        "GROUP \"cohesive\"",
+        "DATASET \"kind\"",
+        "GROUP \"curve\"",
+        "DATASET \"axial_stress_mpa\"",
+        "GROUP \"snapshots\"",
+        "GROUP \"0000\"",
+        "DATASET \"displacement\"",
+        "DATASET \"stress\"",
+        "DATASET \"damage\"",
+        "DATASET \"broken_mode\"",
+        "GROUP \"cracks\"",
+        "DATASET \"time_s\"",
+        "ATTRIBUTE \"scene\"",
+        "ATTRIBUTE \"core_version\"",
     ] {
         assert!(head.contains(path), "result.h5 lacks {path}");
     }
@@ -111,7 +150,10 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     let cracks = h5dump(&["-H", "-d", "/cracks/cohesive"], &h5);
     assert!(cracks.contains(&format!("( {c} )")), "{cracks}");
     let stress = h5dump(&["-d", "/curve/axial_stress_mpa", "-m", "%.17g"], &h5);
-    assert!(stress.contains(&format!("( {} )", rows.len())), "one value per curve row");
+    assert!(
+        stress.contains(&format!("( {} )", rows.len())),
+        "one value per curve row"
+    );
     let xdmf = std::fs::read_to_string(out.join("result.xdmf")).unwrap();
     assert!(xdmf.contains("result.h5:/snapshots/0000/displacement"));
     assert!(xdmf.contains("CollectionType=\"Temporal\""));
@@ -172,4 +214,34 @@ fn zero_threads_is_bad_input() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--threads"));
     assert!(!out.exists());
+}
+
+#[test]
+fn study_sweeps_the_knobs_against_the_reference_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = small(|v| {
+        v["test"]["kind"] = "elastic".into();
+        v["loading"]["max_axial_strain"] = 1e-4.into();
+    });
+    let path = dir.path().join("scene.json");
+    std::fs::write(&path, scene).unwrap();
+    let out = dir.path().join("study");
+    let o = Command::new(BIN)
+        .arg("study")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    // Reference + 5 knobs × 2 variants.
+    assert_eq!(csv.lines().count(), 1 + 11, "{csv}");
+    let reference = csv.lines().nth(1).unwrap();
+    assert!(reference.starts_with("reference,1,"), "{reference}");
+    let f: Vec<&str> = reference.split(',').collect();
+    assert_eq!(f[8], "0", "the reference has no error against itself");
+    assert!(out.join("study.svg").exists() && out.join("study.md").exists());
+    assert!(out.join("reference/summary.json").exists());
+    assert!(out.join("mass_scaling_4/curve.csv").exists());
 }

@@ -25,6 +25,7 @@
 //! (converted to steps from the nominal strain rate 2v/L), each point averaging the load over its
 //! interval.
 
+pub mod calibration;
 pub mod curve;
 pub mod measure;
 pub mod platens;

@@ -210,8 +210,7 @@ impl Frame {
                 let y_min = mesh.node_y.iter().copied().fold(f64::MAX, f64::min);
                 let seat = SEATING_OVERLAP_FRACTION * length_m;
                 let top_platen = Platen::new([0.0, -1.0], [0.0, y_max - seat], PLATEN_FRICTION);
-                let bottom_platen =
-                    Platen::new([0.0, 1.0], [0.0, y_min + seat], PLATEN_FRICTION);
+                let bottom_platen = Platen::new([0.0, 1.0], [0.0, y_min + seat], PLATEN_FRICTION);
                 let top = solver.add_platen(top_platen);
                 let bottom = solver.add_platen(bottom_platen);
                 solver.add_hook(PlatenDrive {
@@ -270,7 +269,9 @@ impl Frame {
         let t = self.thickness_m;
         match self.loader {
             Loader::Grips { .. } => force_n / (self.width_m * t) * 1e-6,
-            Loader::Platens { .. } => 2.0 * force_n / (std::f64::consts::PI * self.length_m * t) * 1e-6,
+            Loader::Platens { .. } => {
+                2.0 * force_n / (std::f64::consts::PI * self.length_m * t) * 1e-6
+            }
         }
     }
 

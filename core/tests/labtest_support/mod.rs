@@ -68,7 +68,10 @@ pub fn assert_summary_matches_curve(r: &RunResult, stress_offset_mpa: f64) {
     let sum = c.intraphase.total() + c.homophase.total() + c.interphase.total();
     assert_eq!(c.total, sum, "crack total = sum of kinds");
     let last = pts.last().unwrap();
-    assert_eq!(last.broken_total, c.total, "curve ends at the summary's count");
+    assert_eq!(
+        last.broken_total, c.total,
+        "curve ends at the summary's count"
+    );
     assert_eq!(last.broken_intraphase, c.intraphase.total());
     assert_eq!(last.broken_homophase, c.homophase.total());
     assert_eq!(last.broken_interphase, c.interphase.total());
@@ -80,7 +83,10 @@ pub fn assert_summary_matches_curve(r: &RunResult, stress_offset_mpa: f64) {
     );
     assert_eq!(r.broken.len() as u64, c.total);
     // The curve's counts never decrease.
-    assert!(pts.windows(2).all(|w| w[1].broken_total >= w[0].broken_total));
+    assert!(
+        pts.windows(2)
+            .all(|w| w[1].broken_total >= w[0].broken_total)
+    );
     assert_eq!(s.steps > 0, true);
     assert!(s.element_steps_per_s > 0.0);
     assert!(

@@ -1,0 +1,91 @@
+//! Calibration of the granite strength micro-parameters against Lac du Bonnet granite
+//! (PHYSICS.md §9: E 69 ± 5.8 GPa, ν 0.26 ± 0.04, UCS 200 ± 22 MPa, BTS 9.3 ± 1.3 MPa).
+//!
+//! **Procedure.** The elastic constants come from the minerals (PHYSICS.md §9) and are not
+//! tuned. The strengths are tuned by one transform of every joint law (the four intraphase laws
+//! and the homophase and interphase boundaries alike, so the ordering "grain interiors stronger
+//! than boundaries, interphase weakest" of the scene is kept), [`StrengthScaling`]:
+//! f_t → s_t·f_t, c → s_c·c, φ → φ + Δφ, and G_I → s_t²·G_I, G_II → s_c²·G_II, so that every
+//! joint's cohesive length E·G/f² — its brittleness — stays that of the scene.
+//!
+//! Because the problem is then self-similar in each strength, UCS and BTS are close to linear
+//! in (s_t, s_c) at fixed Δφ: UCS ≈ a·s_t + b·s_c, BTS ≈ d·s_t + e·s_c. Two batches of ten
+//! realizations per test at (1, 1) and (1, 2) gave a = 11.6, b = 88 MPa and d = 9.1,
+//! e = 4.6 MPa: the UCS is carried by cohesion, but the Brazilian disc also fails largely in
+//! mixed mode, so the cohesion alone drives UCS/BTS no higher than b/e ≈ 19, and UCS = 200 MPa
+//! with BTS = 9.3 MPa has no solution at Δφ = 0. Raising the friction angles by 15° multiplies
+//! the UCS by ≈ 1.4 at little cost in BTS, which makes the targets reachable; s_t and s_c were
+//! then solved from the linear model and checked with fresh batches of ten realizations.
+//!
+//! The calibration batches ran on a proxy of the scenes that a shared 2-core machine can afford:
+//! the granite scenes' minerals, grain size (2 mm) and joint laws on a 6 × 12 mm UCS specimen
+//! and a 10 mm disc, element size 1 mm, platens at 0.25 m/s (about 23 grains per specimen
+//! instead of ≈ 300). The measured table and the chosen values are in the lab-test report; the
+//! full-size scenes are expected to show a lower scatter (more grains per specimen) and a
+//! somewhat lower strength (size effect), to be confirmed by a sweep on more cores.
+
+use crate::scene::{JointLaw, Scene};
+
+/// The transform of every joint law used by the calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrengthScaling {
+    /// Factor on every tensile strength f_t (G_I scales with its square), –.
+    pub tensile: f64,
+    /// Factor on every cohesion c (G_II scales with its square), –.
+    pub cohesion: f64,
+    /// Added to every friction angle, degrees.
+    pub friction_add_deg: f64,
+}
+
+impl StrengthScaling {
+    /// The values chosen for the granite scenes (see the module docs and the report).
+    pub const GRANITE: StrengthScaling = StrengthScaling {
+        tensile: 0.5,
+        cohesion: 1.6,
+        friction_add_deg: 15.0,
+    };
+
+    fn law(&self, j: &mut JointLaw) {
+        j.tensile_strength_mpa *= self.tensile;
+        j.cohesion_mpa *= self.cohesion;
+        j.friction_angle_deg += self.friction_add_deg;
+        j.fracture_energy_i_j_m2 *= self.tensile * self.tensile;
+        j.fracture_energy_ii_j_m2 *= self.cohesion * self.cohesion;
+    }
+
+    /// Apply to every joint law of `scene` (phases and boundaries).
+    pub fn apply(&self, scene: &mut Scene) {
+        for p in &mut scene.phases {
+            let mut j = p.joint();
+            self.law(&mut j);
+            p.tensile_strength_mpa = j.tensile_strength_mpa;
+            p.cohesion_mpa = j.cohesion_mpa;
+            p.friction_angle_deg = j.friction_angle_deg;
+            p.fracture_energy_i_j_m2 = j.fracture_energy_i_j_m2;
+            p.fracture_energy_ii_j_m2 = j.fracture_energy_ii_j_m2;
+        }
+        self.law(&mut scene.boundaries.homophase);
+        self.law(&mut scene.boundaries.interphase);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scaling_keeps_the_order_of_the_laws_and_their_brittleness() {
+        let mut s = Scene::from_json_str(include_str!("../../../scenes/ucs-granite.json")).unwrap();
+        let before = s.clone();
+        StrengthScaling::GRANITE.apply(&mut s);
+        s.validate().unwrap();
+        let (a, b) = (&before.boundaries.interphase, &s.boundaries.interphase);
+        assert_eq!(b.tensile_strength_mpa, 0.5 * a.tensile_strength_mpa);
+        assert_eq!(b.cohesion_mpa, 1.6 * a.cohesion_mpa);
+        assert_eq!(b.friction_angle_deg, a.friction_angle_deg + 15.0);
+        // G/f² unchanged: the cohesive length of every joint is kept.
+        let l = |j: &JointLaw| j.fracture_energy_i_j_m2 / j.tensile_strength_mpa.powi(2);
+        assert!((l(a) - l(b)).abs() < 1e-12 * l(a));
+        assert!(s.boundaries.interphase.tensile_strength_mpa < s.phases[0].tensile_strength_mpa);
+    }
+}

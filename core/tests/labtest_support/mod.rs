@@ -87,7 +87,7 @@ pub fn assert_summary_matches_curve(r: &RunResult, stress_offset_mpa: f64) {
         pts.windows(2)
             .all(|w| w[1].broken_total >= w[0].broken_total)
     );
-    assert_eq!(s.steps > 0, true);
+    assert!(s.steps > 0);
     assert!(s.element_steps_per_s > 0.0);
     assert!(
         s.energy.balance_error < 0.05,

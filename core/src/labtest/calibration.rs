@@ -17,6 +17,22 @@
 //! the UCS by ≈ 1.4 at little cost in BTS, which makes the targets reachable; s_t and s_c were
 //! then solved from the linear model and checked with fresh batches of ten realizations.
 //!
+//! Batches (proxy specimens, below; mean ± sd over the realizations, same seed, realizations
+//! 0..n):
+//!
+//! | s_t | s_c | Δφ ° | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa (CoV) | UCS/BTS |
+//! |---|---|---|---|---|---|---|---|---|---|
+//! | 1 | 1 | 0 | 10 | 66.8 ± 1.0 | 0.249 | 99.6 ± 11.0 (11 %) | 10 | 13.7 ± 1.7 | 7.3 |
+//! | 1 | 2 | 0 | 9 | 66.6 ± 1.1 | 0.251 | 187.6 ± 13.4 (7 %) | 10 | 18.2 ± 3.3 | 10.3 |
+//! | 0.25 | 1.6 | 15 | 10 | 66.0 ± 1.1 | 0.263 | 202.0 ± 24.8 (12 %) | 10 | 7.0 ± 2.4 | 29.0 |
+//! | 0.5 | 1.6 | 15 | 10 | 66.2 ± 1.1 | 0.258 | 210.0 ± 25.0 (12 %) | 10 | 10.8 ± 2.7 | 19.5 |
+//! | **0.4** | **1.6** | **15** | 20 | **66.4 ± 0.9** | **0.261 ± 0.008** | **211.8 ± 20.0 (9.4 %)** | 20 | **9.29 ± 1.94** | **22.8** |
+//!
+//! (The first two rows ran before the solver's contact penalty became p/6; the last three on the
+//! current code.) The chosen set, [`StrengthScaling::GRANITE`], puts mean E, ν, UCS and BTS
+//! within one standard deviation of Lac du Bonnet, the CoV of UCS under 11 % and UCS/BTS
+//! between 10 and 25.
+//!
 //! The calibration batches ran on a proxy of the scenes that a shared 2-core machine can afford:
 //! the granite scenes' minerals, grain size (2 mm) and joint laws on a 6 × 12 mm UCS specimen
 //! and a 10 mm disc, element size 1 mm, platens at 0.25 m/s (about 23 grains per specimen
@@ -40,7 +56,7 @@ pub struct StrengthScaling {
 impl StrengthScaling {
     /// The values chosen for the granite scenes (see the module docs and the report).
     pub const GRANITE: StrengthScaling = StrengthScaling {
-        tensile: 0.5,
+        tensile: 0.4,
         cohesion: 1.6,
         friction_add_deg: 15.0,
     };
@@ -80,7 +96,7 @@ mod tests {
         StrengthScaling::GRANITE.apply(&mut s);
         s.validate().unwrap();
         let (a, b) = (&before.boundaries.interphase, &s.boundaries.interphase);
-        assert_eq!(b.tensile_strength_mpa, 0.5 * a.tensile_strength_mpa);
+        assert_eq!(b.tensile_strength_mpa, 0.4 * a.tensile_strength_mpa);
         assert_eq!(b.cohesion_mpa, 1.6 * a.cohesion_mpa);
         assert_eq!(b.friction_angle_deg, a.friction_angle_deg + 15.0);
         // G/f² unchanged: the cohesive length of every joint is kept.

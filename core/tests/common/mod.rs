@@ -329,12 +329,38 @@ pub fn check_invariants(scene: &Scene, m: &MeshedSpecimen) -> Vec<f64> {
     sorted.sort_by(f64::total_cmp);
     let p05 = sorted[((0.05 * (sorted.len() - 1) as f64).round()) as usize];
     // At the default target (25°) and above the 5th percentile reaches 30°; a lower target
-    // refines less, and the percentile keeps 5° above it.
-    let p05_floor = if target >= 25.0 { 30.0 } else { target + 5.0 };
+    // refines less, and the percentile keeps 5° above it. Below d/h = 2 (under about 12
+    // triangles per grain) the grain shapes set the distribution: the target is the floor.
+    let coarse = m.grains.model == GrainModel::Voronoi && scene.grains.mean_size_mm < 2.0 * h;
+    let p05_floor = if coarse {
+        target
+    } else if target >= 25.0 {
+        30.0
+    } else {
+        target + 5.0
+    };
     assert!(p05 >= p05_floor, "5th-percentile angle {p05} < {p05_floor}");
     assert_eq!(m.report.triangles, tri.triangles.len());
     assert_eq!(m.report.cohesive_elements, mesh.n_cohesive());
     mins
+}
+
+/// Midpoints of grain edges shorter than Neper's sel (those regularization kept, or all of them
+/// when it is off): tiny features that no mesher can surround with good triangles.
+fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
+    let gs = &m.grains.structure;
+    if gs.n_grains() <= 1 {
+        return Vec::new();
+    }
+    let sel = 0.125
+        * scene.grains.regularization.rsel
+        * (scene.specimen.area_mm2() / gs.n_grains() as f64).sqrt();
+    gs.edges()
+        .into_iter()
+        .map(|(a, b)| (gs.vertices[a as usize], gs.vertices[b as usize]))
+        .filter(|&(p, q)| dist(p, q) < sel)
+        .map(|(p, q)| [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])])
+        .collect()
 }
 
 // ---- Contact test helpers ----
@@ -576,22 +602,4 @@ impl Model {
         }
         ([p[0] / m, p[1] / m], [v[0] / m, v[1] / m])
     }
-}
-
-/// Midpoints of grain edges shorter than Neper's sel (those regularization kept, or all of them
-/// when it is off): tiny features that no mesher can surround with good triangles.
-fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
-    let gs = &m.grains.structure;
-    if gs.n_grains() <= 1 {
-        return Vec::new();
-    }
-    let sel = 0.125
-        * scene.grains.regularization.rsel
-        * (scene.specimen.area_mm2() / gs.n_grains() as f64).sqrt();
-    gs.edges()
-        .into_iter()
-        .map(|(a, b)| (gs.vertices[a as usize], gs.vertices[b as usize]))
-        .filter(|&(p, q)| dist(p, q) < sel)
-        .map(|(p, q)| [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])])
-        .collect()
 }

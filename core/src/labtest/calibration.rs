@@ -29,7 +29,15 @@
 //! | **0.4** | **1.6** | **15** | 20 | **66.4 ± 0.9** | **0.261 ± 0.008** | **211.8 ± 20.0 (9.4 %)** | 20 | **9.29 ± 1.94** | **22.8** |
 //!
 //! (The first two rows ran before the solver's contact penalty became p/6; the last three on the
-//! current code.) The chosen set, [`StrengthScaling::GRANITE`], puts mean E, ν, UCS and BTS
+//! current code. A re-check after the final merge of mesher and solver: UCS 211.8 ± 20.0 MPa over
+//! realizations 0–19, E 66.4 ± 0.9 GPa, ν 0.261, BTS 9.20 ± 2.32 MPa over 0–9; 2 of the 20 UCS
+//! runs ended with `energy_growth_after_peak`.)
+//!
+//! Conventional FDEM (`grains.model = "none"`) with the same joint laws, 10 realizations each:
+//! UCS 197.7 ± 13.0 MPa (CoV 6.6 %), E 68.3 GPa, ν 0.258, BTS 7.84 ± 0.87 MPa, UCS/BTS 25.2. In
+//! this model the high UCS/BTS comes from the joint laws (c/f_t ≈ 13–15, φ + 15°), not from the
+//! grain structure; the grain structure raises the scatter (GBM CoV 9–12 % against 6.6 %) and
+//! makes a third to a half of the cracks intragranular. The chosen set, [`StrengthScaling::GRANITE`], puts mean E, ν, UCS and BTS
 //! within one standard deviation of Lac du Bonnet, the CoV of UCS under 11 % and UCS/BTS
 //! between 10 and 25.
 //!

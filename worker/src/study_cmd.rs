@@ -105,10 +105,10 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     let mut rows = Vec::new();
     for (axis, factor, sc) in plan {
         let value = match &sc {
-            Ok(s) if axis != "reference" => {
-                get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0)
-            }
-            _ => 0.0,
+            _ if axis == "reference" => 0.0,
+            Ok(s) => get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0),
+            // Rejected: the value that was asked for.
+            Err(_) => get_mut(&mut base.clone(), &axis).as_f64().unwrap_or(0.0) * factor,
         };
         let row = match sc {
             Err(e) => StudyRow {

@@ -1,0 +1,115 @@
+//! Calibration of the granite strength micro-parameters against Lac du Bonnet granite
+//! (PHYSICS.md §9: E 69 ± 5.8 GPa, ν 0.26 ± 0.04, UCS 200 ± 22 MPa, BTS 9.3 ± 1.3 MPa).
+//!
+//! **Procedure.** The elastic constants come from the minerals (PHYSICS.md §9) and are not
+//! tuned. The strengths are tuned by one transform of every joint law (the four intraphase laws
+//! and the homophase and interphase boundaries alike, so the ordering "grain interiors stronger
+//! than boundaries, interphase weakest" of the scene is kept), [`StrengthScaling`]:
+//! f_t → s_t·f_t, c → s_c·c, φ → φ + Δφ, and G_I → s_t²·G_I, G_II → s_c²·G_II, so that every
+//! joint's cohesive length E·G/f² — its brittleness — stays that of the scene.
+//!
+//! Because the problem is then self-similar in each strength, UCS and BTS are close to linear
+//! in (s_t, s_c) at fixed Δφ: UCS ≈ a·s_t + b·s_c, BTS ≈ d·s_t + e·s_c. Two batches of ten
+//! realizations per test at (1, 1) and (1, 2) gave a = 11.6, b = 88 MPa and d = 9.1,
+//! e = 4.6 MPa: the UCS is carried by cohesion, but the Brazilian disc also fails largely in
+//! mixed mode, so the cohesion alone drives UCS/BTS no higher than b/e ≈ 19, and UCS = 200 MPa
+//! with BTS = 9.3 MPa has no solution at Δφ = 0. Raising the friction angles by 15° multiplies
+//! the UCS by ≈ 1.4 at little cost in BTS, which makes the targets reachable; s_t and s_c were
+//! then solved from the linear model and checked with fresh batches of ten realizations.
+//!
+//! Batches (proxy specimens, below; mean ± sd over the realizations, same seed, realizations
+//! 0..n):
+//!
+//! | s_t | s_c | Δφ ° | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa (CoV) | UCS/BTS |
+//! |---|---|---|---|---|---|---|---|---|---|
+//! | 1 | 1 | 0 | 10 | 66.8 ± 1.0 | 0.249 | 99.6 ± 11.0 (11 %) | 10 | 13.7 ± 1.7 | 7.3 |
+//! | 1 | 2 | 0 | 9 | 66.6 ± 1.1 | 0.251 | 187.6 ± 13.4 (7 %) | 10 | 18.2 ± 3.3 | 10.3 |
+//! | 0.25 | 1.6 | 15 | 10 | 66.0 ± 1.1 | 0.263 | 202.0 ± 24.8 (12 %) | 10 | 7.0 ± 2.4 | 29.0 |
+//! | 0.5 | 1.6 | 15 | 10 | 66.2 ± 1.1 | 0.258 | 210.0 ± 25.0 (12 %) | 10 | 10.8 ± 2.7 | 19.5 |
+//! | **0.4** | **1.6** | **15** | 20 | **66.4 ± 0.9** | **0.261 ± 0.008** | **211.8 ± 20.0 (9.4 %)** | 20 | **9.29 ± 1.94** | **22.8** |
+//!
+//! (The first two rows ran before the solver's contact penalty became p/6; the last three on the
+//! current code. A re-check after the final merge of mesher and solver: UCS 211.8 ± 20.0 MPa over
+//! realizations 0–19, E 66.4 ± 0.9 GPa, ν 0.261, BTS 9.20 ± 2.32 MPa over 0–9; 2 of the 20 UCS
+//! runs ended with `energy_growth_after_peak`.)
+//!
+//! Conventional FDEM (`grains.model = "none"`) with the same joint laws, 10 realizations each:
+//! UCS 197.7 ± 13.0 MPa (CoV 6.6 %), E 68.3 GPa, ν 0.258, BTS 7.84 ± 0.87 MPa, UCS/BTS 25.2. In
+//! this model the high UCS/BTS comes from the joint laws (c/f_t ≈ 13–15, φ + 15°), not from the
+//! grain structure; the grain structure raises the scatter (GBM CoV 9–12 % against 6.6 %) and
+//! makes a third to a half of the cracks intragranular. The chosen set, [`StrengthScaling::GRANITE`], puts mean E, ν, UCS and BTS
+//! within one standard deviation of Lac du Bonnet, the CoV of UCS under 11 % and UCS/BTS
+//! between 10 and 25.
+//!
+//! The calibration batches ran on a proxy of the scenes that a shared 2-core machine can afford:
+//! the granite scenes' minerals, grain size (2 mm) and joint laws on a 6 × 12 mm UCS specimen
+//! and a 10 mm disc, element size 1 mm, platens at 0.25 m/s (about 23 grains per specimen
+//! instead of ≈ 300). The measured table and the chosen values are in the lab-test report; the
+//! full-size scenes are expected to show a lower scatter (more grains per specimen) and a
+//! somewhat lower strength (size effect), to be confirmed by a sweep on more cores.
+
+use crate::scene::{JointLaw, Scene};
+
+/// The transform of every joint law used by the calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrengthScaling {
+    /// Factor on every tensile strength f_t (G_I scales with its square), –.
+    pub tensile: f64,
+    /// Factor on every cohesion c (G_II scales with its square), –.
+    pub cohesion: f64,
+    /// Added to every friction angle, degrees.
+    pub friction_add_deg: f64,
+}
+
+impl StrengthScaling {
+    /// The values chosen for the granite scenes (see the module docs and the report).
+    pub const GRANITE: StrengthScaling = StrengthScaling {
+        tensile: 0.4,
+        cohesion: 1.6,
+        friction_add_deg: 15.0,
+    };
+
+    fn law(&self, j: &mut JointLaw) {
+        j.tensile_strength_mpa *= self.tensile;
+        j.cohesion_mpa *= self.cohesion;
+        j.friction_angle_deg += self.friction_add_deg;
+        j.fracture_energy_i_j_m2 *= self.tensile * self.tensile;
+        j.fracture_energy_ii_j_m2 *= self.cohesion * self.cohesion;
+    }
+
+    /// Apply to every joint law of `scene` (phases and boundaries).
+    pub fn apply(&self, scene: &mut Scene) {
+        for p in &mut scene.phases {
+            let mut j = p.joint();
+            self.law(&mut j);
+            p.tensile_strength_mpa = j.tensile_strength_mpa;
+            p.cohesion_mpa = j.cohesion_mpa;
+            p.friction_angle_deg = j.friction_angle_deg;
+            p.fracture_energy_i_j_m2 = j.fracture_energy_i_j_m2;
+            p.fracture_energy_ii_j_m2 = j.fracture_energy_ii_j_m2;
+        }
+        self.law(&mut scene.boundaries.homophase);
+        self.law(&mut scene.boundaries.interphase);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scaling_keeps_the_order_of_the_laws_and_their_brittleness() {
+        let mut s = Scene::from_json_str(include_str!("../../../scenes/ucs-granite.json")).unwrap();
+        let before = s.clone();
+        StrengthScaling::GRANITE.apply(&mut s);
+        s.validate().unwrap();
+        let (a, b) = (&before.boundaries.interphase, &s.boundaries.interphase);
+        assert_eq!(b.tensile_strength_mpa, 0.4 * a.tensile_strength_mpa);
+        assert_eq!(b.cohesion_mpa, 1.6 * a.cohesion_mpa);
+        assert_eq!(b.friction_angle_deg, a.friction_angle_deg + 15.0);
+        // G/f² unchanged: the cohesive length of every joint is kept.
+        let l = |j: &JointLaw| j.fracture_energy_i_j_m2 / j.tensile_strength_mpa.powi(2);
+        assert!((l(a) - l(b)).abs() < 1e-12 * l(a));
+        assert!(s.boundaries.interphase.tensile_strength_mpa < s.phases[0].tensile_strength_mpa);
+    }
+}

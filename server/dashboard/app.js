@@ -1,0 +1,638 @@
+// grainfrac dashboard. Plain JavaScript, no dependencies: reads this server's /api/v1, polls
+// every 2 s, and draws every chart as SVG. Views: the sweep list (/) and one sweep
+// (/sweeps/{id}).
+"use strict";
+
+(function () {
+  const POLL_MS = 2000;
+  const SVG = "http://www.w3.org/2000/svg";
+  const STATES = ["succeeded", "running", "queued", "failed", "cancelled"];
+  const KINDS = ["intraphase", "homophase", "interphase"];
+  const MODES = ["mode_i", "mode_ii", "mixed"];
+  const MODE_LABEL = { mode_i: "mode I", mode_ii: "mode II", mixed: "mixed" };
+  // Kind = mineral hue, mode = shade (dark I, mid II, light mixed).
+  const CRACK_COLOURS = {
+    intraphase: ["#1f4a73", "#4f7fae", "#9dbbd8"],
+    homophase: ["#8a5f12", "#c48a22", "#e8c47c"],
+    interphase: ["#6e1f2b", "#a8434f", "#dc9aa2"],
+  };
+  // Distinguishable, calm series colours for curves and point groups.
+  const SERIES = ["#2f5d8a", "#9b3441", "#3a7d5c", "#c48a22", "#6a4c93", "#1b8a8f", "#8c6d46",
+    "#d0603a", "#4a4e69", "#7a9a3a"];
+
+  // Errors the page hit, for the banner and for tests.
+  window.grainfracErrors = [];
+  window.addEventListener("error", (e) => noteError(String(e.message || e)));
+  window.addEventListener("unhandledrejection", (e) => noteError(String(e.reason)));
+
+  function noteError(msg) {
+    window.grainfracErrors.push(msg);
+    showBanner("Dashboard error: " + msg);
+  }
+
+  // ---------- small DOM and SVG builders ----------
+  function h(tag, attrs, ...kids) {
+    const e = document.createElement(tag);
+    setAttrs(e, attrs);
+    for (const k of kids.flat()) if (k != null) e.append(k instanceof Node ? k : String(k));
+    return e;
+  }
+  function s(tag, attrs, ...kids) {
+    const e = document.createElementNS(SVG, tag);
+    setAttrs(e, attrs);
+    for (const k of kids.flat()) if (k != null) e.append(k instanceof Node ? k : String(k));
+    return e;
+  }
+  function setAttrs(e, attrs) {
+    for (const [k, v] of Object.entries(attrs || {})) {
+      if (v == null || v === false) continue;
+      if (k === "onclick") e.addEventListener("click", v);
+      else if (k === "text") e.textContent = v;
+      else e.setAttribute(k, v);
+    }
+  }
+  function showBanner(text, extra) {
+    const b = document.getElementById("banner");
+    b.replaceChildren(text, extra || "");
+    b.hidden = false;
+  }
+  function hideBanner() {
+    const b = document.getElementById("banner");
+    if (!window.grainfracErrors.length) b.hidden = true;
+  }
+
+  // ---------- API ----------
+  class AuthNeeded extends Error {}
+  async function api(path) {
+    const headers = {};
+    const token = localStorage.getItem("grainfrac.token");
+    if (token) headers.Authorization = "Bearer " + token;
+    const r = await fetch("/api/v1" + path, { headers, cache: "no-store" });
+    if (r.status === 401) throw new AuthNeeded();
+    if (!r.ok) {
+      let msg = r.status + " " + r.statusText;
+      try { msg = (await r.json()).error.message; } catch (_) { /* not JSON */ }
+      const err = new Error(msg);
+      err.status = r.status;
+      throw err;
+    }
+    return r.json();
+  }
+  function askToken() {
+    const input = h("input", { type: "password", placeholder: "submitter token", size: 28 });
+    const form = h("form", {}, input, h("button", { type: "submit" }, "Use token"));
+    form.addEventListener("submit", (e) => {
+      e.preventDefault();
+      localStorage.setItem("grainfrac.token", input.value.trim());
+      location.reload();
+    });
+    showBanner("This server needs the submitter token to show sweeps.", form);
+  }
+  function setLive(ok) {
+    const l = document.getElementById("live");
+    l.classList.toggle("stale", !ok);
+    l.textContent = ok ? "live" : "server unreachable";
+  }
+
+  // ---------- formatting ----------
+  const UNITS = [["_j_m2", "J/m²"], ["_kg_m3", "kg/m³"], ["_m_s", "m/s"], ["_mpa", "MPa"],
+    ["_gpa", "GPa"], ["_mm", "mm"], ["_deg", "°"], ["_s", "s"]];
+  // "boundaries.interphase.tensile_strength_mpa" → "interphase tensile strength (MPa)".
+  function axisLabel(path) {
+    if (!path) return "realization";
+    const parts = path.split(".");
+    let last = parts[parts.length - 1];
+    let unit = "";
+    for (const [suffix, u] of UNITS) {
+      if (last.endsWith(suffix)) { last = last.slice(0, -suffix.length); unit = u; break; }
+    }
+    const words = (parts.length > 1 ? parts[parts.length - 2] + " " : "") + last.replace(/_/g, " ");
+    return unit ? `${words} (${unit})` : words;
+  }
+  function fmt(v, digits) {
+    if (v == null || !isFinite(v)) return "–";
+    const a = Math.abs(v);
+    if (digits != null) return v.toFixed(digits);
+    if (a !== 0 && (a >= 1e5 || a < 1e-3)) return v.toExponential(2);
+    return String(+v.toPrecision(4));
+  }
+  function fmtEta(s) {
+    if (s == null) return "unknown";
+    if (s === 0) return "done";
+    if (s < 90) return Math.round(s) + " s";
+    if (s < 5400) return Math.round(s / 60) + " min";
+    if (s < 172800) return (s / 3600).toFixed(1) + " h";
+    return (s / 86400).toFixed(1) + " d";
+  }
+  function fmtTime(iso) {
+    const d = new Date(iso);
+    if (isNaN(d)) return iso;
+    return d.toISOString().replace("T", " ").slice(0, 16) + " UTC";
+  }
+  function sweepState(st) {
+    const c = st.counts;
+    if (st.cancelled) return "cancelled";
+    if (c.queued + c.running > 0) return c.succeeded + c.failed > 0 || c.running ? "running" : "queued";
+    if (c.failed > 0) return "failed";
+    return "finished";
+  }
+  const STATE_TEXT = { running: "running", queued: "waiting for workers", finished: "finished",
+    failed: "finished with failures", cancelled: "cancelled" };
+
+  // ---------- progress bar ----------
+  function progressBar(st) {
+    const total = Math.max(1, st.jobs);
+    const bar = h("div", { class: "progress", role: "img", "data-jobs": st.jobs,
+      "aria-label": STATES.map((k) => `${st.counts[k]} ${k}`).join(", ") });
+    for (const k of STATES) {
+      const n = st.counts[k];
+      if (!n) continue;
+      bar.append(h("div", { class: "seg " + k, "data-state": k, "data-count": n,
+        title: `${n} ${k}`, style: `width:${(100 * n / total).toFixed(3)}%` }));
+    }
+    const legend = h("div", { class: "counts" },
+      STATES.map((k) => h("span", { "data-state": k },
+        h("span", { class: "dot seg " + k }), `${st.counts[k]} ${k}`)));
+    return h("div", {}, bar, legend);
+  }
+
+  // ---------- chart frame ----------
+  function niceTicks(lo, hi, count) {
+    if (!(hi > lo)) { const d = Math.abs(lo) * 0.1 || 1; lo -= d; hi += d; }
+    const raw = (hi - lo) / count;
+    const mag = Math.pow(10, Math.floor(Math.log10(raw)));
+    const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((x) => x >= raw) || 10 * mag;
+    const ticks = [];
+    for (let t = Math.ceil(lo / step - 1e-9) * step; t <= hi + step * 1e-9; t += step) {
+      ticks.push(+t.toPrecision(12));
+    }
+    return { lo: Math.min(lo, ticks[0]), hi: Math.max(hi, ticks[ticks.length - 1]), ticks };
+  }
+  function extent(values, pad) {
+    const v = values.filter((x) => x != null && isFinite(x));
+    if (!v.length) return [0, 1];
+    let lo = Math.min(...v), hi = Math.max(...v);
+    const d = (hi - lo) * (pad || 0);
+    return [lo - d, hi + d];
+  }
+  // An SVG chart with linear axes, grid, tick labels and axis titles. `cats`: category labels
+  // for a categorical x axis (x values are then indices).
+  function frame(o) {
+    const W = o.width || 600, H = o.height || 320;
+    const m = { l: 62, r: o.right || 16, t: o.top || 14, b: 46 };
+    const xs = o.cats ? { lo: -0.5, hi: o.cats.length - 0.5, ticks: o.cats.map((_, i) => i) }
+      : niceTicks(o.x[0], o.x[1], 6);
+    const ys = niceTicks(o.y[0], o.y[1], 5);
+    const px = (v) => m.l + (v - xs.lo) / (xs.hi - xs.lo) * (W - m.l - m.r);
+    const py = (v) => H - m.b - (v - ys.lo) / (ys.hi - ys.lo) * (H - m.t - m.b);
+    const svg = s("svg", { class: "chart", viewBox: `0 0 ${W} ${H}`, role: "img",
+      "aria-label": o.title || "" });
+    const g = s("g", { class: "tick" });
+    for (const t of ys.ticks) {
+      g.append(s("line", { class: "gridline", x1: m.l, x2: W - m.r, y1: py(t), y2: py(t) }));
+      g.append(s("text", { x: m.l - 6, y: py(t) + 4, "text-anchor": "end" }, fmt(t)));
+    }
+    xs.ticks.forEach((t, i) => {
+      g.append(s("line", { class: "axis", x1: px(t), x2: px(t), y1: H - m.b, y2: H - m.b + 4 }));
+      g.append(s("text", { x: px(t), y: H - m.b + 16, "text-anchor": "middle" },
+        o.cats ? o.cats[i] : fmt(t)));
+    });
+    svg.append(g);
+    svg.append(s("line", { class: "axis", x1: m.l, x2: W - m.r, y1: H - m.b, y2: H - m.b }));
+    svg.append(s("line", { class: "axis", x1: m.l, x2: m.l, y1: m.t, y2: H - m.b }));
+    svg.append(s("text", { x: (m.l + W - m.r) / 2, y: H - 8, "text-anchor": "middle",
+      class: "xlabel" }, o.xlabel));
+    svg.append(s("text", { x: 14, y: (m.t + H - m.b) / 2, "text-anchor": "middle",
+      transform: `rotate(-90 14 ${(m.t + H - m.b) / 2})`, class: "ylabel" }, o.ylabel));
+    const plot = s("g", { class: "plot" });
+    svg.append(plot);
+    return { svg, plot, px, py, W, H, m };
+  }
+  function card(title, id, wide) {
+    return h("section", { class: "card" + (wide ? " wide" : ""), id },
+      h("h2", {}, title), h("div", { class: "body" }));
+  }
+  function fill(cardEl, ...nodes) {
+    cardEl.querySelector(".body").replaceChildren(...nodes);
+  }
+  function emptyNote(text) { return h("div", { class: "empty" }, text); }
+
+  // ---------- sweep list ----------
+  async function listView(app) {
+    const sweeps = await api("/sweeps");
+    const table = h("table", { class: "sweeps", id: "sweep-list" },
+      h("thead", {}, h("tr", {}, h("th", {}, "Sweep"), h("th", {}, "State"),
+        h("th", {}, "Progress"), h("th", { class: "num" }, "Points"),
+        h("th", { class: "num" }, "Jobs"), h("th", { class: "num" }, "ETA"), h("th", {}, "Created"))),
+      h("tbody", {}, sweeps.map((st) => {
+        const state = sweepState(st);
+        return h("tr", { class: "sweep-row", "data-sweep": st.id },
+          h("td", {}, h("a", { href: `/sweeps/${st.id}` }, st.name),
+            h("div", { class: "note" }, "#" + st.id)),
+          h("td", {}, h("span", { class: "badge " + state }, STATE_TEXT[state])),
+          h("td", {}, progressBar(st)),
+          h("td", { class: "num" }, st.points), h("td", { class: "num" }, st.jobs),
+          h("td", { class: "num eta" }, fmtEta(st.eta_s)),
+          h("td", {}, fmtTime(st.created_at)));
+      })));
+    const body = sweeps.length ? table : emptyNote("No sweeps yet. Submit one with POST /api/v1/sweeps.");
+    app.replaceChildren(h("h1", {}, "Sweeps"), body);
+  }
+
+  // ---------- sweep page ----------
+  const view = { id: null, key: null, curves: new Map(), results: [], stats: null, status: null };
+
+  function sweepSkeleton(app) {
+    app.replaceChildren(
+      h("div", { class: "head", id: "sweep-head" }),
+      h("div", { id: "failures" }),
+      h("div", { class: "grid" },
+        card("Peak strength of every realization", "scatter-card", true),
+        card("Distribution of peak strength", "hist-card"),
+        card("Weibull plot of peak strength", "weibull-card"),
+        card("Crack composition per point", "cracks-card", true),
+        card("Young's modulus", "e-card"),
+        card("Poisson's ratio", "nu-card"),
+        card("Stress–strain curves", "curves-card"),
+        card("Specimen", "specimen-card")));
+    fill(document.getElementById("specimen-card"), h("p", { class: "note", id: "no-specimen" },
+      "No specimen picture: the server stores each realization's summary and curve, not its " +
+      "specimen.svg (that stays in the worker's output folder). Run " +
+      "grainfrac-worker run SCENE.json --out DIR locally to draw one."));
+    fill(document.getElementById("curves-card"), emptyNote("Click a point in the strength chart to add its stress–strain curve."));
+  }
+
+  async function sweepView(app, id) {
+    if (view.id !== id) {
+      Object.assign(view, { id, key: null, curves: new Map(), results: [], stats: null });
+      sweepSkeleton(app);
+    }
+    const st = await api(`/sweeps/${id}`);
+    view.status = st;
+    renderHead(st);
+    // Results and statistics only change when a job does.
+    const key = STATES.map((k) => st.counts[k]).join("/") + "@" + st.updated_at;
+    if (key === view.key) return;
+    const [results, stats, failed] = await Promise.all([
+      api(`/sweeps/${id}/results`), api(`/sweeps/${id}/stats`),
+      st.counts.failed ? api(`/sweeps/${id}/jobs?state=failed`) : Promise.resolve([])]);
+    view.key = key;
+    view.results = results;
+    view.stats = stats;
+    renderFailures(failed);
+    renderCharts();
+  }
+
+  function renderHead(st) {
+    const state = sweepState(st);
+    const head = document.getElementById("sweep-head");
+    const base = `/api/v1/sweeps/${st.id}`;
+    head.replaceChildren(...[
+      h("h1", {}, st.name, h("span", { class: "badge " + state, id: "sweep-state" }, STATE_TEXT[state])),
+      h("div", { class: "meta" },
+        h("span", {}, "sweep ", h("b", {}, "#" + st.id)),
+        h("span", {}, h("b", {}, st.points), " points × ", h("b", {}, st.jobs / Math.max(1, st.points)),
+          " realizations = ", h("b", {}, st.jobs), " jobs"),
+        h("span", {}, "ETA ", h("b", { id: "eta" }, fmtEta(st.eta_s))),
+        h("span", {}, "created ", h("b", {}, fmtTime(st.created_at))),
+        h("span", {}, "updated ", h("b", {}, fmtTime(st.updated_at)))),
+      h("div", { id: "sweep-progress" }, progressBar(st)),
+      h("div", { class: "meta downloads" }, "Download:",
+        h("a", { href: `${base}/results?format=csv`, download: `sweep-${st.id}-results.csv` }, "results CSV"),
+        h("a", { href: `${base}/results?format=json`, download: `sweep-${st.id}-results.json` }, "results JSON"),
+        h("a", { href: `${base}/stats`, download: `sweep-${st.id}-stats.json` }, "statistics JSON")),
+      st.cancelled ? h("p", { class: "note", id: "cancelled-note" },
+        "This sweep was cancelled: results stored before the cancel are shown; no more will arrive.") : null,
+    ].filter((n) => n != null));
+  }
+
+  function renderFailures(failed) {
+    const box = document.getElementById("failures");
+    if (!failed.length) { box.replaceChildren(); return; }
+    box.replaceChildren(h("section", { class: "card", style: "margin-bottom:14px" },
+      h("h2", {}, `${failed.length} failed job${failed.length > 1 ? "s" : ""}`),
+      h("table", { class: "failures", id: "failed-jobs" },
+        h("thead", {}, h("tr", {}, h("th", {}, "job"), h("th", {}, "point"),
+          h("th", {}, "realization"), h("th", {}, "attempts"), h("th", {}, "worker"), h("th", {}, "last error"))),
+        h("tbody", {}, failed.slice(0, 50).map((j) => h("tr", {},
+          h("td", {}, j.job), h("td", {}, j.point), h("td", {}, j.realization),
+          h("td", {}, `${j.attempt}/${j.max_attempts}`), h("td", {}, j.worker || "–"),
+          h("td", { class: "err" }, j.last_error || "–"))))),
+      failed.length > 50 ? h("p", { class: "note" }, `first 50 of ${failed.length} shown`) : null));
+  }
+
+  // The x coordinate of a point's parameters: the first axis (numeric, or categories).
+  function xAxis(stats) {
+    const path = stats.axes[0];
+    const vals = stats.points.map((p) => (path ? p.params[path] : 0));
+    const numeric = vals.every((v) => typeof v === "number");
+    if (!path) return { path, label: "point", cats: ["all"], of: () => 0 };
+    if (numeric) return { path, label: axisLabel(path), of: (params) => params[path] };
+    const cats = [...new Set(vals.map(String))];
+    return { path, label: axisLabel(path), cats, of: (params) => cats.indexOf(String(params[path])) };
+  }
+  // A second axis, if any, colours the marks.
+  function colourAxis(stats) {
+    const path = stats.axes[1];
+    if (!path) return null;
+    const vals = [...new Set(stats.points.map((p) => String(p.params[path])))];
+    return { path, label: axisLabel(path), vals,
+      colour: (params) => SERIES[vals.indexOf(String(params[path])) % SERIES.length] };
+  }
+
+  function renderCharts() {
+    const { results, stats } = view;
+    scatterChart(results, stats);
+    histogramChart(results);
+    weibullChart(results, stats);
+    cracksChart(stats);
+    propertyChart("e-card", results, stats, "youngs_modulus_gpa", "Young's modulus E (GPa)");
+    propertyChart("nu-card", results, stats, "poisson_ratio", "Poisson's ratio ν (–)");
+  }
+
+  // Deterministic horizontal spread of the realizations of one point, so marks do not hide
+  // each other (a fraction of the spacing between points).
+  function jitter(r, n, width) {
+    if (n <= 1) return 0;
+    return ((r % n) / (n - 1) - 0.5) * width;
+  }
+  function spacing(xs) {
+    const u = [...new Set(xs)].sort((a, b) => a - b);
+    let d = Infinity;
+    for (let i = 1; i < u.length; i++) d = Math.min(d, u[i] - u[i - 1]);
+    return isFinite(d) ? d : 1;
+  }
+
+  function scatterChart(results, stats) {
+    const el = document.getElementById("scatter-card");
+    if (!results.length) {
+      fill(el, emptyNote("No results yet: marks appear here as workers post realizations."));
+      return;
+    }
+    const xa = xAxis(stats), ca = colourAxis(stats);
+    const xs = results.map((r) => xa.of(r.params));
+    const d = xa.cats ? 1 : spacing(xs);
+    const nReal = Math.max(1, ...results.map((r) => r.realization + 1));
+    const spread = 0.35 * d;
+    const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
+    const ys = results.map((r) => r.peak_stress_mpa)
+      .concat(stats.points.flatMap((p) => p.peak_stress_mpa.ci95 || []));
+    const f = frame({ width: 1200, height: 380, x: xr, y: extent(ys, 0.08), cats: xa.cats,
+      xlabel: xa.label, ylabel: "peak stress (MPa)", title: "peak stress of every realization",
+      right: ca ? 180 : 16, top: 30 });
+    const marks = s("g", { class: "marks" });
+    for (const r of results) {
+      const x = f.px(xa.of(r.params) + jitter(r.realization, nReal, spread));
+      const picked = view.curves.has(r.job);
+      marks.append(s("circle", { class: "result-mark" + (picked ? " picked" : ""), "data-job": r.job,
+        cx: x, cy: f.py(r.peak_stress_mpa), r: 4.2,
+        fill: ca ? ca.colour(r.params) : "#2f5d8a", "fill-opacity": 0.72,
+        onclick: () => toggleCurve(r) },
+      s("title", {}, `job ${r.job}, realization ${r.realization}: ${fmt(r.peak_stress_mpa)} MPa (click for its curve)`)));
+    }
+    f.plot.append(marks);
+    // Mean ± 95 % CI of each point, drawn beside its marks.
+    const means = s("g", { class: "means" });
+    for (const p of stats.points) {
+      const ds = p.peak_stress_mpa;
+      if (ds.mean == null) continue;
+      const x = f.px(xa.of(p.params) + spread / 2 + 0.1 * d);
+      const colour = ca ? ca.colour(p.params) : "#1f2328";
+      if (ds.ci95) {
+        means.append(s("line", { x1: x, x2: x, y1: f.py(ds.ci95[0]), y2: f.py(ds.ci95[1]),
+          stroke: colour, "stroke-width": 1.6 }));
+        for (const y of ds.ci95) {
+          means.append(s("line", { x1: x - 4, x2: x + 4, y1: f.py(y), y2: f.py(y), stroke: colour, "stroke-width": 1.6 }));
+        }
+      }
+      means.append(s("rect", { class: "mean-mark", x: x - 4, y: f.py(ds.mean) - 4, width: 8, height: 8,
+        fill: "#fff", stroke: colour, "stroke-width": 2 },
+      s("title", {}, `mean ${fmt(ds.mean)} MPa, 95 % CI ${ds.ci95 ? fmt(ds.ci95[0]) + "–" + fmt(ds.ci95[1]) : "needs n ≥ 2"} (n = ${p.n})`)));
+    }
+    f.plot.append(means);
+    const legend = s("g", { class: "legend" });
+    legend.append(s("circle", { cx: f.m.l + 10, cy: 12, r: 4, fill: "#2f5d8a", "fill-opacity": 0.72 }));
+    legend.append(s("text", { x: f.m.l + 18, y: 16 }, `one realization (${results.length})`));
+    legend.append(s("rect", { x: f.m.l + 156, y: 8, width: 8, height: 8, fill: "#fff", stroke: "#1f2328", "stroke-width": 2 }));
+    legend.append(s("text", { x: f.m.l + 170, y: 16 }, "mean ± 95 % CI of the point"));
+    if (ca) {
+      legend.append(s("text", { x: f.W - 170, y: 26 }, ca.label));
+      ca.vals.forEach((v, i) => {
+        legend.append(s("circle", { cx: f.W - 164, cy: 42 + 16 * i, r: 5, fill: SERIES[i % SERIES.length] }));
+        legend.append(s("text", { x: f.W - 154, y: 46 + 16 * i }, v));
+      });
+    }
+    f.svg.append(legend);
+    fill(el, f.svg, h("p", { class: "note" },
+      "Each dot is one realization (Voronoi seed); click one to overlay its stress–strain curve below."));
+  }
+
+  function histogramChart(results) {
+    const el = document.getElementById("hist-card");
+    const v = results.map((r) => r.peak_stress_mpa).filter(isFinite);
+    if (!v.length) { fill(el, emptyNote("No results yet.")); return; }
+    const bins = Math.max(4, Math.min(30, Math.ceil(Math.sqrt(v.length) * 1.5)));
+    let [lo, hi] = extent(v);
+    if (hi === lo) { lo -= 1; hi += 1; }
+    const w = (hi - lo) / bins;
+    const counts = new Array(bins).fill(0);
+    for (const x of v) counts[Math.min(bins - 1, Math.floor((x - lo) / w))]++;
+    const f = frame({ x: [lo, hi], y: [0, Math.max(...counts)], xlabel: "peak stress (MPa)",
+      ylabel: "realizations", title: "histogram of peak stress" });
+    counts.forEach((c, i) => {
+      if (!c) return;
+      f.plot.append(s("rect", { class: "bar", x: f.px(lo + i * w) + 0.5, width: Math.max(1, f.px(lo + (i + 1) * w) - f.px(lo + i * w) - 1),
+        y: f.py(c), height: f.py(0) - f.py(c), fill: "#7d9aa8" }, s("title", {}, `${fmt(lo + i * w)}–${fmt(lo + (i + 1) * w)} MPa: ${c}`)));
+    });
+    fill(el, f.svg, h("p", { class: "note" }, `${v.length} realizations over all points, ${bins} bins.`));
+  }
+
+  // Weibull probability plot: ln σ against ln(−ln(1 − F)) with median ranks F = (i − 0.3)/(n + 0.4)
+  // (Bernard's approximation), one series per point, and the server's maximum-likelihood fit as
+  // a line of slope m through ln(scale).
+  function weibullChart(results, stats) {
+    const el = document.getElementById("weibull-card");
+    const byPoint = new Map();
+    for (const r of results) {
+      if (!(r.peak_stress_mpa > 0)) continue;
+      if (!byPoint.has(r.point)) byPoint.set(r.point, []);
+      byPoint.get(r.point).push(r.peak_stress_mpa);
+    }
+    const series = stats.points.filter((p) => (byPoint.get(p.point) || []).length >= 2).slice(0, SERIES.length);
+    if (!series.length) { fill(el, emptyNote("Needs at least two realizations of one point.")); return; }
+    const pts = series.map((p) => {
+      const v = byPoint.get(p.point).slice().sort((a, b) => a - b);
+      const n = v.length;
+      return v.map((x, i) => [Math.log(x), Math.log(-Math.log(1 - (i + 1 - 0.3) / (n + 0.4)))]);
+    });
+    const all = pts.flat();
+    const f = frame({ x: extent(all.map((q) => q[0]), 0.05), y: extent(all.map((q) => q[1]), 0.05),
+      xlabel: "ln(peak stress / 1 MPa)", ylabel: "ln(−ln(1 − F))", title: "Weibull plot", right: 120 });
+    const xa = xAxis(stats);
+    series.forEach((p, k) => {
+      const c = SERIES[k];
+      const w = p.weibull;
+      if (w && w.modulus > 0 && w.scale_mpa > 0) {
+        const xs = pts[k].map((q) => q[0]);
+        const [a, b] = [Math.min(...xs), Math.max(...xs)];
+        const y = (x) => w.modulus * (x - Math.log(w.scale_mpa));
+        f.plot.append(s("line", { x1: f.px(a), x2: f.px(b), y1: f.py(y(a)), y2: f.py(y(b)), stroke: c,
+          "stroke-width": 1.3, "stroke-dasharray": "4 3" }));
+      }
+      for (const q of pts[k]) f.plot.append(s("circle", { cx: f.px(q[0]), cy: f.py(q[1]), r: 3, fill: c }));
+      const label = xa.path ? fmt(p.params[xa.path]) : "all";
+      f.svg.append(s("g", { class: "legend" },
+        s("circle", { cx: f.W - 110, cy: 20 + 15 * k, r: 4, fill: c }),
+        s("text", { x: f.W - 102, y: 24 + 15 * k }, `${label}${w ? ", m = " + fmt(w.modulus, 1) : ""}`)));
+    });
+    fill(el, f.svg, h("p", { class: "note" },
+      "Dots: median ranks per point; dashed: the server's maximum-likelihood fit (m = Weibull modulus)."));
+  }
+
+  function cracksChart(stats) {
+    const el = document.getElementById("cracks-card");
+    const pts = stats.points.filter((p) => p.n > 0);
+    if (!pts.length) { fill(el, emptyNote("No results yet.")); return; }
+    const per = (p, k, m) => p.cracks[k][m] / p.n;
+    const totals = pts.map((p) => KINDS.reduce((a, k) => a + MODES.reduce((b, m) => b + per(p, k, m), 0), 0));
+    const xa = xAxis(stats), ca = colourAxis(stats);
+    const cats = pts.map((p) => (xa.path ? fmt(p.params[xa.path]) : "all") +
+      (ca ? " / " + p.params[ca.path] : ""));
+    const f = frame({ width: 1200, height: 330, cats, y: [0, Math.max(1, ...totals)],
+      xlabel: xa.label + (ca ? " / " + ca.label : ""), ylabel: "broken joints per realization",
+      title: "crack composition", right: 190 });
+    const bw = Math.min(60, 0.7 * (f.px(1) - f.px(0)));
+    pts.forEach((p, i) => {
+      let acc = 0;
+      const g = s("g", { class: "crack-bar", "data-point": p.point });
+      for (const k of KINDS) {
+        MODES.forEach((m, j) => {
+          const v = per(p, k, m);
+          if (v <= 0) return;
+          g.append(s("rect", { x: f.px(i) - bw / 2, width: bw, y: f.py(acc + v), height: f.py(acc) - f.py(acc + v),
+            fill: CRACK_COLOURS[k][j], stroke: "#fff", "stroke-width": 0.6 },
+          s("title", {}, `${k} ${MODE_LABEL[m]}: ${fmt(v)} per realization (${fmt(100 * v / totals[i], 1)} %)`)));
+          acc += v;
+        });
+      }
+      f.plot.append(g);
+    });
+    const legend = s("g", { class: "legend" });
+    KINDS.forEach((k, a) => {
+      legend.append(s("text", { x: f.W - 178, y: 24 + 62 * a, "font-weight": 600 }, k));
+      MODES.forEach((m, j) => {
+        const y = 32 + 62 * a + 15 * j;
+        legend.append(s("rect", { x: f.W - 178, y, width: 11, height: 11, fill: CRACK_COLOURS[k][j] }));
+        legend.append(s("text", { x: f.W - 162, y: y + 10 }, MODE_LABEL[m]));
+      });
+    });
+    f.svg.append(legend);
+    fill(el, f.svg, h("p", { class: "note" },
+      "Bars: broken cohesive joints per realization, by boundary kind (intraphase = inside a grain, " +
+      "homophase = between grains of one mineral, interphase = between minerals) and failure mode."));
+  }
+
+  function propertyChart(id, results, stats, field, ylabel) {
+    const el = document.getElementById(id);
+    if (!results.length) { fill(el, emptyNote("No results yet.")); return; }
+    const xa = xAxis(stats), ca = colourAxis(stats);
+    const xs = results.map((r) => xa.of(r.params));
+    const d = xa.cats ? 1 : spacing(xs);
+    const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
+    const ys = results.map((r) => r[field]);
+    const f = frame({ x: xr, y: extent(ys, 0.1), cats: xa.cats, xlabel: xa.label, ylabel, title: ylabel });
+    const nReal = Math.max(1, ...results.map((r) => r.realization + 1));
+    for (const r of results) {
+      f.plot.append(s("circle", { cx: f.px(xa.of(r.params) + jitter(r.realization, nReal, 0.25 * d)),
+        cy: f.py(r[field]), r: 2.8, fill: ca ? ca.colour(r.params) : "#3a7d5c", "fill-opacity": 0.55 }));
+    }
+    // Mean line across points (first axis order) with 95 % CI whiskers.
+    const key = field === "poisson_ratio" ? "poisson_ratio" : "youngs_modulus_gpa";
+    const groups = ca ? ca.vals : [null];
+    groups.forEach((gv, gi) => {
+      const pts = stats.points.filter((p) => p[key].mean != null && (gv == null || String(p.params[ca.path]) === gv))
+        .sort((a, b) => xa.of(a.params) - xa.of(b.params));
+      const colour = ca ? SERIES[gi % SERIES.length] : "#1f2328";
+      if (pts.length > 1) {
+        f.plot.append(s("polyline", { fill: "none", stroke: colour, "stroke-width": 1.4,
+          points: pts.map((p) => `${f.px(xa.of(p.params))},${f.py(p[key].mean)}`).join(" ") }));
+      }
+      for (const p of pts) {
+        const x = f.px(xa.of(p.params));
+        if (p[key].ci95) {
+          f.plot.append(s("line", { x1: x, x2: x, y1: f.py(p[key].ci95[0]), y2: f.py(p[key].ci95[1]),
+            stroke: colour, "stroke-width": 1.4 }));
+        }
+        f.plot.append(s("circle", { cx: x, cy: f.py(p[key].mean), r: 4, fill: "#fff", stroke: colour,
+          "stroke-width": 2 }, s("title", {}, `mean ${fmt(p[key].mean)}`)));
+      }
+    });
+    fill(el, f.svg, h("p", { class: "note" }, "Small dots: realizations; circles and line: mean ± 95 % CI per point."));
+  }
+
+  // ---------- curves ----------
+  async function toggleCurve(r) {
+    if (view.curves.has(r.job)) {
+      view.curves.delete(r.job);
+    } else {
+      const colour = SERIES[[...Array(SERIES.length).keys()].find((i) =>
+        ![...view.curves.values()].some((c) => c.colour === SERIES[i])) ?? view.curves.size % SERIES.length];
+      view.curves.set(r.job, { row: r, colour, data: null, error: null });
+      try {
+        view.curves.get(r.job).data = await api(`/sweeps/${view.id}/jobs/${r.job}/curve?format=json`);
+      } catch (e) {
+        if (view.curves.has(r.job)) view.curves.get(r.job).error = e.message;
+      }
+    }
+    document.querySelectorAll("#scatter-card .result-mark").forEach((m) =>
+      m.classList.toggle("picked", view.curves.has(+m.getAttribute("data-job"))));
+    curvesChart();
+  }
+
+  function curvesChart() {
+    const el = document.getElementById("curves-card");
+    const list = [...view.curves.entries()];
+    if (!list.length) { fill(el, emptyNote("Click a point in the strength chart to add its stress–strain curve.")); return; }
+    const ok = list.filter(([, c]) => c.data && c.data.axial_strain && c.data.axial_stress_mpa);
+    const xs = ok.flatMap(([, c]) => c.data.axial_strain), ys = ok.flatMap(([, c]) => c.data.axial_stress_mpa);
+    const f = frame({ x: extent(xs.map((x) => x * 1000)), y: extent(ys.concat([0])),
+      xlabel: "axial strain (‰)", ylabel: "axial stress (MPa)", title: "stress–strain curves" });
+    for (const [job, c] of ok) {
+      const pts = c.data.axial_strain.map((x, i) => [x, c.data.axial_stress_mpa[i]])
+        .filter(([x, y]) => x != null && y != null);
+      f.plot.append(s("polyline", { class: "curve", "data-job": job, fill: "none", stroke: c.colour,
+        "stroke-width": 1.8, points: pts.map(([x, y]) => `${f.px(x * 1000)},${f.py(y)}`).join(" ") }));
+    }
+    const xa = view.stats ? xAxis(view.stats) : null;
+    const chips = h("div", { class: "curve-list" }, list.map(([job, c]) => h("button", {
+      style: `border-color:${c.colour};color:${c.colour}`, title: "remove",
+      onclick: () => toggleCurve(c.row) },
+    `job ${job}` + (xa && xa.path ? ` (${fmt(c.row.params[xa.path])})` : "") +
+      ` r${c.row.realization}` + (c.error ? " – " + c.error : c.data ? "" : " – loading") + " ×")));
+    fill(el, f.svg, chips);
+  }
+
+  // ---------- router and polling ----------
+  async function tick() {
+    const app = document.getElementById("app");
+    const m = location.pathname.match(/^\/sweeps\/(\d+)\/?$/);
+    try {
+      if (m) await sweepView(app, +m[1]);
+      else await listView(app);
+      setLive(true);
+      hideBanner();
+    } catch (e) {
+      if (e instanceof AuthNeeded) { askToken(); return false; }
+      if (e.status === 404) {
+        app.replaceChildren(h("h1", {}, "Not found"), h("p", {}, e.message, " ", h("a", { href: "/" }, "All sweeps")));
+        return false;
+      }
+      if (e instanceof TypeError) setLive(false); else noteError(e.message);
+    }
+    return true;
+  }
+  async function loop() {
+    if (await tick()) setTimeout(loop, POLL_MS);
+  }
+  loop();
+})();

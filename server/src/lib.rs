@@ -10,6 +10,7 @@
 
 pub mod auth;
 pub mod config;
+pub mod dashboard;
 pub mod db;
 pub mod error;
 pub mod expand;
@@ -152,6 +153,7 @@ pub fn router(state: AppState, config: &Config) -> Router {
     Router::new()
         .nest("/api/v1", api)
         .merge(routes::ops::routes())
+        .merge(dashboard::routes())
         .fallback(routes::ops::not_found)
         .layer(DefaultBodyLimit::max(config.max_body_bytes))
         .layer(

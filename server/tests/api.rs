@@ -376,6 +376,6 @@ async fn operations_endpoints_answer() {
         .text()
         .await
         .unwrap();
-    assert!(page.contains("not built yet"));
+    assert!(page.contains("/dashboard/app.js"), "{page}");
     s.stop().await;
 }

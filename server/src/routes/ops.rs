@@ -1,11 +1,12 @@
-//! Operations: `/healthz`, `/metrics` (Prometheus text), `/api/v1/openapi.json` and `/`.
+//! Operations: `/healthz`, `/metrics` (Prometheus text) and `/api/v1/openapi.json` (the
+//! dashboard at `/` is [`crate::dashboard`]).
 
 use std::fmt::Write as _;
 use std::sync::atomic::Ordering;
 
 use axum::extract::State;
 use axum::http::header::CONTENT_TYPE;
-use axum::response::{Html, IntoResponse, Response};
+use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
 use utoipa::OpenApi;
@@ -17,7 +18,6 @@ use crate::error::{AppError, AppResult};
 /// Routes outside `/api/v1`.
 pub fn routes() -> Router<AppState> {
     Router::new()
-        .route("/", get(index))
         .route("/healthz", get(healthz))
         .route("/metrics", get(metrics))
 }
@@ -139,17 +139,6 @@ pub async fn metrics(State(state): State<AppState>) -> AppResult<Response> {
         m.lease_expiries.load(Ordering::Relaxed)
     );
     Ok(([(CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response())
-}
-
-async fn index() -> Html<&'static str> {
-    Html(
-        "<!doctype html><html><head><meta charset=\"utf-8\"><title>grainfrac</title></head><body>\
-         <h1>grainfrac sweep server</h1>\
-         <p>The dashboard is not built yet (a later issue). This page is a placeholder.</p>\
-         <p>Use the REST API: <a href=\"/api/v1/openapi.json\">/api/v1/openapi.json</a>, \
-         <a href=\"/api/v1/sweeps\">/api/v1/sweeps</a>, <a href=\"/metrics\">/metrics</a>, \
-         <a href=\"/healthz\">/healthz</a>.</p></body></html>",
-    )
 }
 
 /// JSON 404 for unknown routes.

@@ -1,0 +1,419 @@
+//! The dashboard in headless Chromium against a real server (in-process on 127.0.0.1:0 over a
+//! temporary SQLite file). Results go in through the worker API like a worker's would; their
+//! summaries and curves are made up here (the solver is not under test), and every sweep
+//! these tests make is named "synthetic …" so no picture passes for a real simulation.
+//!
+//! Screenshots: `target/dashboard-screenshots/*.png`.
+
+mod common;
+mod dashboard_support;
+
+use std::time::Duration;
+
+use common::{TestServer, granite, summary};
+use dashboard_support::{Browser, screenshot_dir};
+use grainfrac_core::summary::{CrackCounts, ModeCounts};
+use serde_json::{Value, json};
+
+const WAIT: Duration = Duration::from_secs(15);
+
+/// A deterministic pseudo-random number in [0, 1) from `k` (SplitMix64).
+fn unit(k: u64) -> f64 {
+    let mut z = k.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Post a made-up result for `lease` whose strength grows with the swept interphase tensile
+/// strength; returns the peak stress posted.
+async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
+    let scene = &lease["scene"];
+    let job = lease["job"].as_i64().unwrap();
+    let strength = scene["boundaries"]["interphase"]["tensile_strength_mpa"]
+        .as_f64()
+        .unwrap();
+    let cohesion = scene["boundaries"]["interphase"]["cohesion_mpa"]
+        .as_f64()
+        .unwrap();
+    let noise = unit(job as u64) - 0.5;
+    let peak = 110.0 + 9.0 * strength + 0.8 * cohesion + 28.0 * noise;
+    let e_gpa = 52.0 + 0.9 * strength + 4.0 * (unit(job as u64 + 99) - 0.5);
+    let nu = 0.21 + 0.004 * strength + 0.02 * (unit(job as u64 + 7) - 0.5);
+    let mut sm = summary(
+        scene["seed"].as_u64().unwrap(),
+        scene["realization"].as_u64().unwrap(),
+        peak,
+        e_gpa,
+        nu,
+    );
+    // Weaker interphase boundaries break more often between minerals.
+    let n = |base: f64, k: u64| (base * (0.8 + 0.4 * unit(job as u64 * 31 + k))).round() as u64;
+    let inter = 90.0 - 6.0 * strength;
+    sm.cracks = CrackCounts {
+        intraphase: ModeCounts {
+            mode_i: n(8.0, 1),
+            mode_ii: n(4.0, 2),
+            mixed: n(3.0, 3),
+        },
+        homophase: ModeCounts {
+            mode_i: n(30.0, 4),
+            mode_ii: n(12.0, 5),
+            mixed: n(8.0, 6),
+        },
+        interphase: ModeCounts {
+            mode_i: n(inter, 7),
+            mode_ii: n(inter * 0.4, 8),
+            mixed: n(inter * 0.25, 9),
+        },
+        total: 0,
+    }
+    .with_total();
+    // A linear rise to the peak, then softening to 70 % of it.
+    let strain_at_peak = peak / (e_gpa * 1000.0);
+    let mut curve = String::from("time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n");
+    for i in 0..=60 {
+        let eps = strain_at_peak * 1.25 * f64::from(i) / 60.0;
+        let stress = if eps <= strain_at_peak {
+            peak * (eps / strain_at_peak) * (1.0 - 0.08 * (eps / strain_at_peak - 1.0).powi(2))
+        } else {
+            peak * (1.0 - 1.2 * (eps / strain_at_peak - 1.0))
+        };
+        curve.push_str(&format!(
+            "{},{eps},{},{stress},{}\n",
+            f64::from(i) * 1e-5,
+            -nu * eps,
+            i * 2
+        ));
+    }
+    let r = s
+        .post(
+            &format!("/jobs/{job}/result"),
+            &json!({"lease_token": lease["lease_token"], "summary": sm, "curve": curve}),
+        )
+        .await;
+    assert_eq!(r.status(), 200, "{}", r.text().await.unwrap());
+    peak
+}
+
+/// A sweep named `name` over the interphase tensile strength (and, given, cohesion).
+fn body(name: &str, strengths: &[f64], cohesions: Option<&[f64]>, realizations: u32) -> Value {
+    let mut axes = vec![json!({"path": "boundaries.interphase.tensile_strength_mpa", "values": strengths})];
+    if let Some(c) = cohesions {
+        axes.push(json!({"path": "boundaries.interphase.cohesion_mpa", "values": c}));
+    }
+    json!({"name": name, "scene": granite(), "axes": axes, "realizations": realizations, "seed": 11})
+}
+
+/// Claim up to `n` jobs (any sweep, in queue order).
+async fn claim_n(s: &TestServer, n: usize) -> Vec<Value> {
+    let mut out = Vec::new();
+    while out.len() < n {
+        match s.claim("synthetic-worker").await {
+            Some(l) => out.push(l),
+            None => break,
+        }
+    }
+    out
+}
+
+/// The progress bar segments under `root` as (state, count, width %).
+async fn segments(b: &Browser, root: &str) -> Vec<(String, u64, f64)> {
+    let v = b
+        .exec(
+            "return [...document.querySelectorAll(arguments[0] + ' .progress .seg')].map(e =>
+               [e.dataset.state, +e.dataset.count, parseFloat(e.style.width)]);",
+            json!([root]),
+        )
+        .await;
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t[0].as_str().unwrap().to_string(),
+                t[1].as_u64().unwrap(),
+                t[2].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Assert the bar under `root` shows exactly the non-zero `counts`, each as its share of `jobs`.
+async fn assert_bar_matches(b: &Browser, root: &str, counts: &Value, jobs: u64) {
+    let segs = segments(b, root).await;
+    let expected: Vec<(String, u64)> = ["succeeded", "running", "queued", "failed", "cancelled"]
+        .iter()
+        .map(|k| (k.to_string(), counts[k].as_u64().unwrap()))
+        .filter(|(_, n)| *n > 0)
+        .collect();
+    let got: Vec<(String, u64)> = segs.iter().map(|(k, n, _)| (k.clone(), *n)).collect();
+    assert_eq!(got, expected, "progress bar of {root}");
+    for (k, n, w) in &segs {
+        let want = 100.0 * *n as f64 / jobs as f64;
+        assert!((w - want).abs() < 0.01, "{root} {k}: width {w} %, want {want} %");
+    }
+}
+
+/// The job ids of the scatter's marks, sorted.
+async fn mark_jobs(b: &Browser) -> Vec<i64> {
+    let v = b
+        .eval("[...document.querySelectorAll('#scatter-card .result-mark')].map(e => +e.dataset.job)")
+        .await;
+    let mut jobs: Vec<i64> = v.as_array().unwrap().iter().map(|j| j.as_i64().unwrap()).collect();
+    jobs.sort();
+    jobs
+}
+
+async fn assert_no_page_errors(b: &Browser) {
+    let errors = b.eval("window.grainfracErrors").await;
+    assert_eq!(errors, json!([]), "the page reported errors");
+}
+
+#[tokio::test]
+async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
+    let s = TestServer::start(|_| {}).await;
+    let created = s
+        .submit(&body(
+            "synthetic: interphase tensile strength (test data)",
+            &[4.0, 6.0, 8.0, 10.0, 12.0],
+            None,
+            6,
+        ))
+        .await;
+    let id = created["id"].as_i64().unwrap();
+    let leases = claim_n(&s, 30).await;
+    assert_eq!(leases.len(), 30);
+    for lease in &leases[..29] {
+        post_synthetic(&s, lease).await;
+    }
+
+    let b = Browser::start(1360, 1800).await;
+    b.goto(&s.url(&format!("/sweeps/{id}"))).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 29",
+        WAIT,
+        "29 marks",
+    )
+    .await;
+    // Every stored result is one mark, and no mark is anything else.
+    let rows = s.get_json(&format!("/sweeps/{id}/results")).await;
+    let mut want: Vec<i64> = rows.as_array().unwrap().iter().map(|r| r["job"].as_i64().unwrap()).collect();
+    want.sort();
+    assert_eq!(mark_jobs(&b).await, want);
+    let counts = s.counts(id).await;
+    assert_eq!(counts["succeeded"], 29);
+    assert_eq!(counts["running"], 1);
+    assert_bar_matches(&b, "#sweep-progress", &counts, 30).await;
+    // One mean ± CI per point, one crack bar per point, labelled axes with units.
+    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .mean-mark').length").await, 5);
+    assert_eq!(b.eval("document.querySelectorAll('#cracks-card .crack-bar').length").await, 5);
+    assert_eq!(
+        b.eval("document.querySelector('#scatter-card .xlabel').textContent").await,
+        "interphase tensile strength (MPa)"
+    );
+    assert_eq!(
+        b.eval("document.querySelector('#scatter-card .ylabel').textContent").await,
+        "peak stress (MPa)"
+    );
+    assert!(b.eval("document.querySelectorAll('#hist-card rect.bar').length > 0").await == true);
+    assert!(b.eval("document.querySelectorAll('#weibull-card circle').length >= 29").await == true);
+    assert!(b.eval("!!document.getElementById('no-specimen')").await == true);
+    let links = b
+        .eval("[...document.querySelectorAll('.downloads a')].map(a => a.getAttribute('href'))")
+        .await;
+    assert_eq!(
+        links,
+        json!([
+            format!("/api/v1/sweeps/{id}/results?format=csv"),
+            format!("/api/v1/sweeps/{id}/results?format=json"),
+            format!("/api/v1/sweeps/{id}/stats")
+        ])
+    );
+    b.screenshot(&screenshot_dir().join("sweep-running.png")).await;
+
+    // The last result arrives while the page is open: it appears without a reload.
+    b.eval("(window.__sameDocument = 'yes')").await;
+    post_synthetic(&s, &leases[29]).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 30",
+        WAIT,
+        "the 30th mark",
+    )
+    .await;
+    assert_eq!(b.eval("window.__sameDocument").await, "yes", "the page was reloaded");
+    b.wait_for(
+        "document.getElementById('sweep-state').textContent === 'finished'",
+        WAIT,
+        "the finished badge",
+    )
+    .await;
+    let counts = s.counts(id).await;
+    assert_eq!(counts["succeeded"], 30);
+    assert_bar_matches(&b, "#sweep-progress", &counts, 30).await;
+    assert_eq!(b.eval("document.getElementById('eta').textContent").await, "done");
+
+    // Click two marks: their curves overlay; clicking one again removes it.
+    b.click("#scatter-card .result-mark[data-job='3']").await;
+    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 1", WAIT, "one curve")
+        .await;
+    b.click("#scatter-card .result-mark[data-job='27']").await;
+    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 2", WAIT, "two curves")
+        .await;
+    assert_eq!(
+        b.eval("[...document.querySelectorAll('#curves-card polyline.curve')].map(p => +p.dataset.job).sort((a, b) => a - b)")
+            .await,
+        json!([3, 27])
+    );
+    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark.picked').length").await, 2);
+    // The overlay survives the next poll.
+    tokio::time::sleep(Duration::from_millis(2300)).await;
+    assert_eq!(b.eval("document.querySelectorAll('#curves-card polyline.curve').length").await, 2);
+    b.screenshot(&screenshot_dir().join("sweep-finished.png")).await;
+    b.click("#scatter-card .result-mark[data-job='3']").await;
+    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 1", WAIT, "curve removed")
+        .await;
+    assert_no_page_errors(&b).await;
+    drop(b);
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
+    let s = TestServer::start(|c| c.max_attempts = 1).await;
+    // Submitted in this order; the queue serves higher ids only after lower ones are claimed.
+    let two_axis = s
+        .submit(&body("synthetic: strength × cohesion (test data)", &[4.0, 8.0, 12.0], Some(&[15.0, 25.0]), 4))
+        .await["id"]
+        .as_i64()
+        .unwrap();
+    for lease in claim_n(&s, 24).await {
+        post_synthetic(&s, &lease).await;
+    }
+    let failing = s.submit(&body("synthetic: with failed jobs", &[4.0, 8.0], None, 3)).await["id"]
+        .as_i64()
+        .unwrap();
+    let leases = claim_n(&s, 5).await;
+    for lease in &leases[..3] {
+        post_synthetic(&s, lease).await;
+    }
+    for lease in &leases[3..] {
+        let (code, _) = s.fail(lease, "mesh: element quality below min_angle_deg", false).await;
+        assert_eq!(code, 200);
+    }
+    let cancelled = s.submit(&body("synthetic: cancelled", &[4.0, 8.0], None, 3)).await["id"]
+        .as_i64()
+        .unwrap();
+    // The failing sweep's last job is still queued; take it and one of the cancelled sweep's.
+    let more = claim_n(&s, 3).await;
+    post_synthetic(&s, &more[0]).await;
+    post_synthetic(&s, &more[1]).await;
+    let r = s.post(&format!("/sweeps/{cancelled}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), 200);
+    let empty = s.submit(&body("synthetic: empty, no worker yet", &[5.0, 7.0], None, 2)).await["id"]
+        .as_i64()
+        .unwrap();
+
+    let b = Browser::start(1360, 900).await;
+    b.goto(&s.url("/")).await;
+    b.wait_for("document.querySelectorAll('#sweep-list .sweep-row').length === 4", WAIT, "4 rows")
+        .await;
+    for id in [two_axis, failing, cancelled, empty] {
+        let st = s.get_json(&format!("/sweeps/{id}")).await;
+        let row = format!("#sweep-list .sweep-row[data-sweep='{id}']");
+        assert_bar_matches(&b, &row, &st["counts"], st["jobs"].as_u64().unwrap()).await;
+        assert_eq!(
+            b.exec("return document.querySelector(arguments[0] + ' a').getAttribute('href');", json!([row]))
+                .await,
+            format!("/sweeps/{id}")
+        );
+    }
+    let badges = b
+        .eval("[...document.querySelectorAll('#sweep-list .badge')].map(e => e.textContent)")
+        .await;
+    assert_eq!(
+        badges,
+        json!(["waiting for workers", "cancelled", "finished with failures", "finished"])
+    );
+    b.screenshot(&screenshot_dir().join("sweep-list.png")).await;
+    assert_no_page_errors(&b).await;
+
+    // Follow a link like a user.
+    b.click(&format!("#sweep-list .sweep-row[data-sweep='{two_axis}'] a")).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 24",
+        WAIT,
+        "24 marks of the two-axis sweep",
+    )
+    .await;
+    // The second axis colours the marks: one legend entry per cohesion value.
+    assert_eq!(
+        b.eval("new Set([...document.querySelectorAll('#scatter-card .result-mark')].map(e => e.getAttribute('fill'))).size")
+            .await,
+        2
+    );
+    assert_eq!(b.eval("document.querySelectorAll('#cracks-card .crack-bar').length").await, 6);
+    b.screenshot(&screenshot_dir().join("sweep-two-axes.png")).await;
+
+    b.goto(&s.url(&format!("/sweeps/{failing}"))).await;
+    b.wait_for("document.querySelectorAll('#failed-jobs tbody tr').length === 2", WAIT, "2 failed jobs")
+        .await;
+    assert!(
+        b.eval("document.getElementById('failed-jobs').textContent.includes('element quality below min_angle_deg')")
+            .await
+            == true
+    );
+    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark').length").await, 4);
+    assert_eq!(b.eval("document.getElementById('sweep-state').textContent").await, "finished with failures");
+    assert_bar_matches(&b, "#sweep-progress", &s.counts(failing).await, 6).await;
+    b.screenshot(&screenshot_dir().join("sweep-failed-jobs.png")).await;
+
+    b.goto(&s.url(&format!("/sweeps/{cancelled}"))).await;
+    b.wait_for("!!document.getElementById('cancelled-note')", WAIT, "the cancelled note").await;
+    b.wait_for("document.querySelectorAll('#scatter-card .result-mark').length === 1", WAIT, "1 mark")
+        .await;
+    assert_eq!(b.eval("document.getElementById('sweep-state').textContent").await, "cancelled");
+    assert_bar_matches(&b, "#sweep-progress", &s.counts(cancelled).await, 6).await;
+    b.screenshot(&screenshot_dir().join("sweep-cancelled.png")).await;
+
+    b.goto(&s.url(&format!("/sweeps/{empty}"))).await;
+    b.wait_for("document.getElementById('sweep-state') !== null", WAIT, "the empty sweep's head").await;
+    b.wait_for("document.querySelector('#scatter-card .empty') !== null", WAIT, "the empty note").await;
+    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark').length").await, 0);
+    assert_eq!(b.eval("document.getElementById('eta').textContent").await, "unknown");
+    assert_bar_matches(&b, "#sweep-progress", &s.counts(empty).await, 4).await;
+    b.screenshot(&screenshot_dir().join("sweep-empty.png")).await;
+    assert_no_page_errors(&b).await;
+
+    // An unknown sweep says so instead of spinning.
+    b.goto(&s.url("/sweeps/999")).await;
+    b.wait_for("document.querySelector('h1') && document.querySelector('h1').textContent === 'Not found'", WAIT, "not found")
+        .await;
+    drop(b);
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn dashboard_is_served_from_the_binary_with_no_external_assets() {
+    let s = TestServer::start(|_| {}).await;
+    for (path, kind) in [
+        ("/", "text/html"),
+        ("/sweeps/1", "text/html"),
+        ("/dashboard/app.js", "text/javascript"),
+        ("/dashboard/app.css", "text/css"),
+        ("/dashboard/favicon.svg", "image/svg+xml"),
+    ] {
+        let r = s.http.get(s.url(path)).send().await.unwrap();
+        assert_eq!(r.status(), 200, "{path}");
+        let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+        assert!(ct.starts_with(kind), "{path}: {ct}");
+        let text = r.text().await.unwrap();
+        // Nothing is fetched from elsewhere: the only absolute URL is the SVG namespace.
+        let outside = text
+            .replace("http://www.w3.org/2000/svg", "")
+            .matches("://")
+            .count();
+        assert_eq!(outside, 0, "{path} refers to another host");
+    }
+    s.stop().await;
+}

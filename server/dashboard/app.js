@@ -177,6 +177,7 @@
   }
   // An SVG chart with linear axes, grid, tick labels and axis titles. `cats`: category labels
   // for a categorical x axis (x values are then indices).
+  let clipCount = 0;
   function frame(o) {
     const W = o.width || 600, H = o.height || 320;
     const m = { l: 62, r: o.right || 16, t: o.top || 14, b: 46 };
@@ -204,7 +205,11 @@
       class: "xlabel" }, o.xlabel));
     svg.append(s("text", { x: 14, y: (m.t + H - m.b) / 2, "text-anchor": "middle",
       transform: `rotate(-90 14 ${(m.t + H - m.b) / 2})`, class: "ylabel" }, o.ylabel));
-    const plot = s("g", { class: "plot" });
+    // Marks and lines stay inside the axes (a whisker of a two-sample CI may not).
+    const clip = "clip" + (++clipCount);
+    svg.append(s("defs", {}, s("clipPath", { id: clip },
+      s("rect", { x: m.l, y: m.t - 6, width: W - m.l - m.r + 6, height: H - m.t - m.b + 6 }))));
+    const plot = s("g", { class: "plot", "clip-path": `url(#${clip})` });
     svg.append(plot);
     return { svg, plot, px, py, W, H, m };
   }
@@ -390,13 +395,16 @@
         onclick: () => toggleCurve(r) },
       s("title", {}, `job ${r.job}, realization ${r.realization}: ${fmt(r.peak_stress_mpa)} MPa (click for its curve)`)));
     }
+    marks.querySelectorAll(".result-mark").forEach(markPicked);
     f.plot.append(marks);
     // Mean ± 95 % CI of each point, drawn beside its marks.
     const means = s("g", { class: "means" });
     for (const p of stats.points) {
       const ds = p.peak_stress_mpa;
       if (ds.mean == null) continue;
-      const x = f.px(xa.of(p.params) + spread / 2 + 0.1 * d);
+      // Beside the point's marks; one column per colour group when a second axis colours.
+      const group = ca ? ca.vals.indexOf(String(p.params[ca.path])) : 0;
+      const x = f.px(xa.of(p.params) + spread / 2 + 0.1 * d + 0.07 * d * group);
       const colour = ca ? ca.colour(p.params) : "#1f2328";
       if (ds.ci95) {
         means.append(s("line", { x1: x, x2: x, y1: f.py(ds.ci95[0]), y2: f.py(ds.ci95[1]),
@@ -584,9 +592,15 @@
         if (view.curves.has(r.job)) view.curves.get(r.job).error = e.message;
       }
     }
-    document.querySelectorAll("#scatter-card .result-mark").forEach((m) =>
-      m.classList.toggle("picked", view.curves.has(+m.getAttribute("data-job"))));
+    document.querySelectorAll("#scatter-card .result-mark").forEach(markPicked);
     curvesChart();
+  }
+
+  // A mark whose curve is shown is ringed in its curve's colour.
+  function markPicked(m) {
+    const c = view.curves.get(+m.getAttribute("data-job"));
+    m.classList.toggle("picked", !!c);
+    if (c) m.setAttribute("stroke", c.colour); else m.removeAttribute("stroke");
   }
 
   function curvesChart() {

@@ -71,7 +71,8 @@ async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
     .with_total();
     // A linear rise to the peak, then softening to 70 % of it.
     let strain_at_peak = peak / (e_gpa * 1000.0);
-    let mut curve = String::from("time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n");
+    let mut curve =
+        String::from("time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n");
     for i in 0..=60 {
         let eps = strain_at_peak * 1.25 * f64::from(i) / 60.0;
         let stress = if eps <= strain_at_peak {
@@ -98,7 +99,8 @@ async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
 
 /// A sweep named `name` over the interphase tensile strength (and, given, cohesion).
 fn body(name: &str, strengths: &[f64], cohesions: Option<&[f64]>, realizations: u32) -> Value {
-    let mut axes = vec![json!({"path": "boundaries.interphase.tensile_strength_mpa", "values": strengths})];
+    let mut axes =
+        vec![json!({"path": "boundaries.interphase.tensile_strength_mpa", "values": strengths})];
     if let Some(c) = cohesions {
         axes.push(json!({"path": "boundaries.interphase.cohesion_mpa", "values": c}));
     }
@@ -151,16 +153,26 @@ async fn assert_bar_matches(b: &Browser, root: &str, counts: &Value, jobs: u64) 
     assert_eq!(got, expected, "progress bar of {root}");
     for (k, n, w) in &segs {
         let want = 100.0 * *n as f64 / jobs as f64;
-        assert!((w - want).abs() < 0.01, "{root} {k}: width {w} %, want {want} %");
+        assert!(
+            (w - want).abs() < 0.01,
+            "{root} {k}: width {w} %, want {want} %"
+        );
     }
 }
 
 /// The job ids of the scatter's marks, sorted.
 async fn mark_jobs(b: &Browser) -> Vec<i64> {
     let v = b
-        .eval("[...document.querySelectorAll('#scatter-card .result-mark')].map(e => +e.dataset.job)")
+        .eval(
+            "[...document.querySelectorAll('#scatter-card .result-mark')].map(e => +e.dataset.job)",
+        )
         .await;
-    let mut jobs: Vec<i64> = v.as_array().unwrap().iter().map(|j| j.as_i64().unwrap()).collect();
+    let mut jobs: Vec<i64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_i64().unwrap())
+        .collect();
     jobs.sort();
     jobs
 }
@@ -198,7 +210,12 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
     .await;
     // Every stored result is one mark, and no mark is anything else.
     let rows = s.get_json(&format!("/sweeps/{id}/results")).await;
-    let mut want: Vec<i64> = rows.as_array().unwrap().iter().map(|r| r["job"].as_i64().unwrap()).collect();
+    let mut want: Vec<i64> = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["job"].as_i64().unwrap())
+        .collect();
     want.sort();
     assert_eq!(mark_jobs(&b).await, want);
     let counts = s.counts(id).await;
@@ -206,18 +223,36 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
     assert_eq!(counts["running"], 1);
     assert_bar_matches(&b, "#sweep-progress", &counts, 30).await;
     // One mean ± CI per point, one crack bar per point, labelled axes with units.
-    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .mean-mark').length").await, 5);
-    assert_eq!(b.eval("document.querySelectorAll('#cracks-card .crack-bar').length").await, 5);
     assert_eq!(
-        b.eval("document.querySelector('#scatter-card .xlabel').textContent").await,
+        b.eval("document.querySelectorAll('#scatter-card .mean-mark').length")
+            .await,
+        5
+    );
+    assert_eq!(
+        b.eval("document.querySelectorAll('#cracks-card .crack-bar').length")
+            .await,
+        5
+    );
+    assert_eq!(
+        b.eval("document.querySelector('#scatter-card .xlabel').textContent")
+            .await,
         "interphase tensile strength (MPa)"
     );
     assert_eq!(
-        b.eval("document.querySelector('#scatter-card .ylabel').textContent").await,
+        b.eval("document.querySelector('#scatter-card .ylabel').textContent")
+            .await,
         "peak stress (MPa)"
     );
-    assert!(b.eval("document.querySelectorAll('#hist-card rect.bar').length > 0").await == true);
-    assert!(b.eval("document.querySelectorAll('#weibull-card circle').length >= 29").await == true);
+    assert!(
+        b.eval("document.querySelectorAll('#hist-card rect.bar').length > 0")
+            .await
+            == true
+    );
+    assert!(
+        b.eval("document.querySelectorAll('#weibull-card circle').length >= 29")
+            .await
+            == true
+    );
     assert!(b.eval("!!document.getElementById('no-specimen')").await == true);
     let links = b
         .eval("[...document.querySelectorAll('.downloads a')].map(a => a.getAttribute('href'))")
@@ -230,7 +265,8 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
             format!("/api/v1/sweeps/{id}/stats")
         ])
     );
-    b.screenshot(&screenshot_dir().join("sweep-running.png")).await;
+    b.screenshot(&screenshot_dir().join("sweep-running.png"))
+        .await;
 
     // The last result arrives while the page is open: it appears without a reload.
     b.eval("(window.__sameDocument = 'yes')").await;
@@ -241,7 +277,11 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
         "the 30th mark",
     )
     .await;
-    assert_eq!(b.eval("window.__sameDocument").await, "yes", "the page was reloaded");
+    assert_eq!(
+        b.eval("window.__sameDocument").await,
+        "yes",
+        "the page was reloaded"
+    );
     b.wait_for(
         "document.getElementById('sweep-state').textContent === 'finished'",
         WAIT,
@@ -251,28 +291,52 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
     let counts = s.counts(id).await;
     assert_eq!(counts["succeeded"], 30);
     assert_bar_matches(&b, "#sweep-progress", &counts, 30).await;
-    assert_eq!(b.eval("document.getElementById('eta').textContent").await, "done");
+    assert_eq!(
+        b.eval("document.getElementById('eta').textContent").await,
+        "done"
+    );
 
     // Click two marks: their curves overlay; clicking one again removes it.
     b.click("#scatter-card .result-mark[data-job='3']").await;
-    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 1", WAIT, "one curve")
-        .await;
+    b.wait_for(
+        "document.querySelectorAll('#curves-card polyline.curve').length === 1",
+        WAIT,
+        "one curve",
+    )
+    .await;
     b.click("#scatter-card .result-mark[data-job='27']").await;
-    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 2", WAIT, "two curves")
-        .await;
+    b.wait_for(
+        "document.querySelectorAll('#curves-card polyline.curve').length === 2",
+        WAIT,
+        "two curves",
+    )
+    .await;
     assert_eq!(
         b.eval("[...document.querySelectorAll('#curves-card polyline.curve')].map(p => +p.dataset.job).sort((a, b) => a - b)")
             .await,
         json!([3, 27])
     );
-    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark.picked').length").await, 2);
+    assert_eq!(
+        b.eval("document.querySelectorAll('#scatter-card .result-mark.picked').length")
+            .await,
+        2
+    );
     // The overlay survives the next poll.
     tokio::time::sleep(Duration::from_millis(2300)).await;
-    assert_eq!(b.eval("document.querySelectorAll('#curves-card polyline.curve').length").await, 2);
-    b.screenshot(&screenshot_dir().join("sweep-finished.png")).await;
-    b.click("#scatter-card .result-mark[data-job='3']").await;
-    b.wait_for("document.querySelectorAll('#curves-card polyline.curve').length === 1", WAIT, "curve removed")
+    assert_eq!(
+        b.eval("document.querySelectorAll('#curves-card polyline.curve').length")
+            .await,
+        2
+    );
+    b.screenshot(&screenshot_dir().join("sweep-finished.png"))
         .await;
+    b.click("#scatter-card .result-mark[data-job='3']").await;
+    b.wait_for(
+        "document.querySelectorAll('#curves-card polyline.curve').length === 1",
+        WAIT,
+        "curve removed",
+    )
+    .await;
     assert_no_page_errors(&b).await;
     drop(b);
     s.stop().await;
@@ -283,14 +347,21 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
     let s = TestServer::start(|c| c.max_attempts = 1).await;
     // Submitted in this order; the queue serves higher ids only after lower ones are claimed.
     let two_axis = s
-        .submit(&body("synthetic: strength × cohesion (test data)", &[4.0, 8.0, 12.0], Some(&[15.0, 25.0]), 4))
+        .submit(&body(
+            "synthetic: strength × cohesion (test data)",
+            &[4.0, 8.0, 12.0],
+            Some(&[15.0, 25.0]),
+            4,
+        ))
         .await["id"]
         .as_i64()
         .unwrap();
     for lease in claim_n(&s, 24).await {
         post_synthetic(&s, &lease).await;
     }
-    let failing = s.submit(&body("synthetic: with failed jobs", &[4.0, 8.0], None, 3)).await["id"]
+    let failing = s
+        .submit(&body("synthetic: with failed jobs", &[4.0, 8.0], None, 3))
+        .await["id"]
         .as_i64()
         .unwrap();
     let leases = claim_n(&s, 5).await;
@@ -298,33 +369,53 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
         post_synthetic(&s, lease).await;
     }
     for lease in &leases[3..] {
-        let (code, _) = s.fail(lease, "mesh: element quality below min_angle_deg", false).await;
+        let (code, _) = s
+            .fail(lease, "mesh: element quality below min_angle_deg", false)
+            .await;
         assert_eq!(code, 200);
     }
-    let cancelled = s.submit(&body("synthetic: cancelled", &[4.0, 8.0], None, 3)).await["id"]
+    let cancelled = s
+        .submit(&body("synthetic: cancelled", &[4.0, 8.0], None, 3))
+        .await["id"]
         .as_i64()
         .unwrap();
     // The failing sweep's last job is still queued; take it and one of the cancelled sweep's.
     let more = claim_n(&s, 3).await;
     post_synthetic(&s, &more[0]).await;
     post_synthetic(&s, &more[1]).await;
-    let r = s.post(&format!("/sweeps/{cancelled}/cancel"), &json!({})).await;
+    let r = s
+        .post(&format!("/sweeps/{cancelled}/cancel"), &json!({}))
+        .await;
     assert_eq!(r.status(), 200);
-    let empty = s.submit(&body("synthetic: empty, no worker yet", &[5.0, 7.0], None, 2)).await["id"]
+    let empty = s
+        .submit(&body(
+            "synthetic: empty, no worker yet",
+            &[5.0, 7.0],
+            None,
+            2,
+        ))
+        .await["id"]
         .as_i64()
         .unwrap();
 
     let b = Browser::start(1360, 900).await;
     b.goto(&s.url("/")).await;
-    b.wait_for("document.querySelectorAll('#sweep-list .sweep-row').length === 4", WAIT, "4 rows")
-        .await;
+    b.wait_for(
+        "document.querySelectorAll('#sweep-list .sweep-row').length === 4",
+        WAIT,
+        "4 rows",
+    )
+    .await;
     for id in [two_axis, failing, cancelled, empty] {
         let st = s.get_json(&format!("/sweeps/{id}")).await;
         let row = format!("#sweep-list .sweep-row[data-sweep='{id}']");
         assert_bar_matches(&b, &row, &st["counts"], st["jobs"].as_u64().unwrap()).await;
         assert_eq!(
-            b.exec("return document.querySelector(arguments[0] + ' a').getAttribute('href');", json!([row]))
-                .await,
+            b.exec(
+                "return document.querySelector(arguments[0] + ' a').getAttribute('href');",
+                json!([row])
+            )
+            .await,
             format!("/sweeps/{id}")
         );
     }
@@ -333,13 +424,21 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
         .await;
     assert_eq!(
         badges,
-        json!(["waiting for workers", "cancelled", "finished with failures", "finished"])
+        json!([
+            "waiting for workers",
+            "cancelled",
+            "finished with failures",
+            "finished"
+        ])
     );
     b.screenshot(&screenshot_dir().join("sweep-list.png")).await;
     assert_no_page_errors(&b).await;
 
     // Follow a link like a user.
-    b.click(&format!("#sweep-list .sweep-row[data-sweep='{two_axis}'] a")).await;
+    b.click(&format!(
+        "#sweep-list .sweep-row[data-sweep='{two_axis}'] a"
+    ))
+    .await;
     b.wait_for(
         "document.querySelectorAll('#scatter-card .result-mark').length === 24",
         WAIT,
@@ -352,43 +451,97 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
             .await,
         2
     );
-    assert_eq!(b.eval("document.querySelectorAll('#cracks-card .crack-bar').length").await, 6);
-    b.screenshot(&screenshot_dir().join("sweep-two-axes.png")).await;
+    assert_eq!(
+        b.eval("document.querySelectorAll('#cracks-card .crack-bar').length")
+            .await,
+        6
+    );
+    b.screenshot(&screenshot_dir().join("sweep-two-axes.png"))
+        .await;
 
     b.goto(&s.url(&format!("/sweeps/{failing}"))).await;
-    b.wait_for("document.querySelectorAll('#failed-jobs tbody tr').length === 2", WAIT, "2 failed jobs")
-        .await;
+    b.wait_for(
+        "document.querySelectorAll('#failed-jobs tbody tr').length === 2",
+        WAIT,
+        "2 failed jobs",
+    )
+    .await;
     assert!(
         b.eval("document.getElementById('failed-jobs').textContent.includes('element quality below min_angle_deg')")
             .await
             == true
     );
-    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark').length").await, 4);
-    assert_eq!(b.eval("document.getElementById('sweep-state').textContent").await, "finished with failures");
+    assert_eq!(
+        b.eval("document.querySelectorAll('#scatter-card .result-mark').length")
+            .await,
+        4
+    );
+    assert_eq!(
+        b.eval("document.getElementById('sweep-state').textContent")
+            .await,
+        "finished with failures"
+    );
     assert_bar_matches(&b, "#sweep-progress", &s.counts(failing).await, 6).await;
-    b.screenshot(&screenshot_dir().join("sweep-failed-jobs.png")).await;
+    b.screenshot(&screenshot_dir().join("sweep-failed-jobs.png"))
+        .await;
 
     b.goto(&s.url(&format!("/sweeps/{cancelled}"))).await;
-    b.wait_for("!!document.getElementById('cancelled-note')", WAIT, "the cancelled note").await;
-    b.wait_for("document.querySelectorAll('#scatter-card .result-mark').length === 1", WAIT, "1 mark")
-        .await;
-    assert_eq!(b.eval("document.getElementById('sweep-state').textContent").await, "cancelled");
+    b.wait_for(
+        "!!document.getElementById('cancelled-note')",
+        WAIT,
+        "the cancelled note",
+    )
+    .await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 1",
+        WAIT,
+        "1 mark",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.getElementById('sweep-state').textContent")
+            .await,
+        "cancelled"
+    );
     assert_bar_matches(&b, "#sweep-progress", &s.counts(cancelled).await, 6).await;
-    b.screenshot(&screenshot_dir().join("sweep-cancelled.png")).await;
+    b.screenshot(&screenshot_dir().join("sweep-cancelled.png"))
+        .await;
 
     b.goto(&s.url(&format!("/sweeps/{empty}"))).await;
-    b.wait_for("document.getElementById('sweep-state') !== null", WAIT, "the empty sweep's head").await;
-    b.wait_for("document.querySelector('#scatter-card .empty') !== null", WAIT, "the empty note").await;
-    assert_eq!(b.eval("document.querySelectorAll('#scatter-card .result-mark').length").await, 0);
-    assert_eq!(b.eval("document.getElementById('eta').textContent").await, "unknown");
+    b.wait_for(
+        "document.getElementById('sweep-state') !== null",
+        WAIT,
+        "the empty sweep's head",
+    )
+    .await;
+    b.wait_for(
+        "document.querySelector('#scatter-card .empty') !== null",
+        WAIT,
+        "the empty note",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.querySelectorAll('#scatter-card .result-mark').length")
+            .await,
+        0
+    );
+    assert_eq!(
+        b.eval("document.getElementById('eta').textContent").await,
+        "unknown"
+    );
     assert_bar_matches(&b, "#sweep-progress", &s.counts(empty).await, 4).await;
-    b.screenshot(&screenshot_dir().join("sweep-empty.png")).await;
+    b.screenshot(&screenshot_dir().join("sweep-empty.png"))
+        .await;
     assert_no_page_errors(&b).await;
 
     // An unknown sweep says so instead of spinning.
     b.goto(&s.url("/sweeps/999")).await;
-    b.wait_for("document.querySelector('h1') && document.querySelector('h1').textContent === 'Not found'", WAIT, "not found")
-        .await;
+    b.wait_for(
+        "document.querySelector('h1') && document.querySelector('h1').textContent === 'Not found'",
+        WAIT,
+        "not found",
+    )
+    .await;
     drop(b);
     s.stop().await;
 }

@@ -33,8 +33,12 @@ fn find_program(var: &str, candidates: &[&str], name: &str) -> Option<PathBuf> {
         .map(PathBuf::from)
         .chain(
             std::env::var_os("PATH")
-                .map(|paths| std::env::split_paths(&paths).map(|d| d.join(name)).collect())
-                .unwrap_or_else(Vec::new),
+                .map(|paths| {
+                    std::env::split_paths(&paths)
+                        .map(|d| d.join(name))
+                        .collect::<Vec<_>>()
+                })
+                .unwrap_or_default(),
         )
         .find(|p| p.is_file())
 }
@@ -219,7 +223,11 @@ impl Browser {
             .as_u64()
             .unwrap_or(1600)
             .clamp(600, 8000);
-        let width = self.eval("window.outerWidth").await.as_u64().unwrap_or(1360);
+        let width = self
+            .eval("window.outerWidth")
+            .await
+            .as_u64()
+            .unwrap_or(1360);
         self.cmd(
             "POST",
             "/window/rect",

@@ -278,6 +278,10 @@
     // Results and statistics only change when a job does.
     const key = STATES.map((k) => st.counts[k]).join("/") + "@" + st.updated_at;
     if (key === view.key) return;
+    // A big sweep's rows are refetched at most every 10 s while it runs.
+    const now = Date.now();
+    if (view.results.length > 5000 && now - (view.fetchedAt || 0) < 10000 && view.key) return;
+    view.fetchedAt = now;
     const [results, stats, failed] = await Promise.all([
       api(`/sweeps/${id}/results`), api(`/sweeps/${id}/stats`),
       st.counts.failed ? api(`/sweeps/${id}/jobs?state=failed`) : Promise.resolve([])]);

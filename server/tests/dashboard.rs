@@ -570,3 +570,66 @@ async fn dashboard_is_served_from_the_binary_with_no_external_assets() {
     }
     s.stop().await;
 }
+
+#[tokio::test]
+#[should_panic(expected = "apt-get update && apt-get install -y chromium chromium-driver")]
+async fn a_missing_browser_fails_naming_the_packages_to_install() {
+    Browser::start_with(
+        Some("/nonexistent/chromium".into()),
+        Some("/nonexistent/chromedriver".into()),
+        800,
+        600,
+    )
+    .await;
+}
+
+#[tokio::test]
+async fn with_a_submitter_token_the_page_asks_for_it_once() {
+    let s = TestServer::start(|c| {
+        c.submitter_token = Some("s3cret".into());
+        c.worker_token = Some("w0rker".into());
+    })
+    .await;
+    let r = s
+        .http
+        .post(s.url("/api/v1/sweeps"))
+        .bearer_auth("s3cret")
+        .json(&body("synthetic: behind a token", &[4.0], None, 2))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let b = Browser::start(1200, 700).await;
+    b.goto(&s.url("/")).await;
+    b.wait_for(
+        "document.querySelector('#banner input[type=password]') !== null",
+        WAIT,
+        "the token prompt",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.querySelectorAll('#sweep-list .sweep-row').length")
+            .await,
+        0
+    );
+    b.exec(
+        "const f = document.querySelector('#banner form');
+         f.querySelector('input').value = 's3cret';
+         f.requestSubmit();",
+        json!([]),
+    )
+    .await;
+    b.wait_for(
+        "document.querySelectorAll('#sweep-list .sweep-row').length === 1",
+        WAIT,
+        "the sweep behind the token",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.getElementById('banner').hidden").await,
+        true
+    );
+    assert_no_page_errors(&b).await;
+    drop(b);
+    s.stop().await;
+}

@@ -53,20 +53,36 @@ pub struct Browser {
 }
 
 impl Browser {
-    /// Start chromedriver and a headless Chromium session with a `width` × `height` window.
+    /// Start chromedriver and a headless Chromium session with a `width` × `height` window,
+    /// from `GRAINFRAC_CHROMIUM` / `GRAINFRAC_CHROMEDRIVER`, Debian's paths or `PATH`.
     pub async fn start(width: u32, height: u32) -> Browser {
         let chromium = find_program(
             "GRAINFRAC_CHROMIUM",
             &["/usr/bin/chromium", "/usr/bin/chromium-browser"],
             "chromium",
-        )
-        .unwrap_or_else(|| panic!("Chromium not found: {INSTALL}"));
+        );
         let chromedriver = find_program(
             "GRAINFRAC_CHROMEDRIVER",
             &["/usr/bin/chromedriver"],
             "chromedriver",
-        )
-        .unwrap_or_else(|| panic!("chromedriver not found: {INSTALL}"));
+        );
+        Browser::start_with(chromium, chromedriver, width, height).await
+    }
+
+    /// [`Browser::start`] with the programs given; `None` (not found) panics naming what to
+    /// install.
+    pub async fn start_with(
+        chromium: Option<PathBuf>,
+        chromedriver: Option<PathBuf>,
+        width: u32,
+        height: u32,
+    ) -> Browser {
+        let chromium = chromium
+            .filter(|p| p.is_file())
+            .unwrap_or_else(|| panic!("Chromium not found: {INSTALL}"));
+        let chromedriver = chromedriver
+            .filter(|p| p.is_file())
+            .unwrap_or_else(|| panic!("chromedriver not found: {INSTALL}"));
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
             .expect("a free port")

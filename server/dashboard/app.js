@@ -237,7 +237,7 @@
           h("td", {}, h("span", { class: "badge " + state }, STATE_TEXT[state])),
           h("td", {}, progressBar(st)),
           h("td", { class: "num" }, st.points), h("td", { class: "num" }, st.jobs),
-          h("td", { class: "num eta" }, fmtEta(st.eta_s)),
+          h("td", { class: "num eta" }, st.cancelled ? "–" : fmtEta(st.eta_s)),
           h("td", {}, fmtTime(st.created_at)));
       })));
     const body = sweeps.length ? table : emptyNote("No sweeps yet. Submit one with POST /api/v1/sweeps.");
@@ -302,7 +302,7 @@
         h("span", {}, "sweep ", h("b", {}, "#" + st.id)),
         h("span", {}, h("b", {}, st.points), " points × ", h("b", {}, st.jobs / Math.max(1, st.points)),
           " realizations = ", h("b", {}, st.jobs), " jobs"),
-        h("span", {}, "ETA ", h("b", { id: "eta" }, fmtEta(st.eta_s))),
+        h("span", {}, "ETA ", h("b", { id: "eta" }, st.cancelled ? "–" : fmtEta(st.eta_s))),
         h("span", {}, "created ", h("b", {}, fmtTime(st.created_at))),
         h("span", {}, "updated ", h("b", {}, fmtTime(st.updated_at)))),
       h("div", { id: "sweep-progress" }, progressBar(st)),
@@ -379,7 +379,8 @@
       return;
     }
     const xa = xAxis(stats), ca = colourAxis(stats);
-    const xs = results.map((r) => xa.of(r.params));
+    // The axis spans every point of the sweep, done or not, so it stays put as results arrive.
+    const xs = stats.points.map((p) => xa.of(p.params));
     const d = xa.cats ? 1 : spacing(xs);
     const nReal = Math.max(1, ...results.map((r) => r.realization + 1));
     const spread = 0.35 * d;
@@ -456,7 +457,7 @@
       f.plot.append(s("rect", { class: "bar", x: f.px(lo + i * w) + 0.5, width: Math.max(1, f.px(lo + (i + 1) * w) - f.px(lo + i * w) - 1),
         y: f.py(c), height: f.py(0) - f.py(c), fill: "#7d9aa8" }, s("title", {}, `${fmt(lo + i * w)}–${fmt(lo + (i + 1) * w)} MPa: ${c}`)));
     });
-    fill(el, f.svg, h("p", { class: "note" }, `${v.length} realizations over all points, ${bins} bins.`));
+    fill(el, f.svg, h("p", { class: "note" }, `${v.length} realization${v.length === 1 ? "" : "s"} over all points, ${bins} bins.`));
   }
 
   // Weibull probability plot: ln σ against ln(−ln(1 − F)) with median ranks F = (i − 0.3)/(n + 0.4)
@@ -548,7 +549,7 @@
     const el = document.getElementById(id);
     if (!results.length) { fill(el, emptyNote("No results yet.")); return; }
     const xa = xAxis(stats), ca = colourAxis(stats);
-    const xs = results.map((r) => xa.of(r.params));
+    const xs = stats.points.map((p) => xa.of(p.params));
     const d = xa.cats ? 1 : spacing(xs);
     const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
     const ys = results.map((r) => r[field]);

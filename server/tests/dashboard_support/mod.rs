@@ -233,8 +233,9 @@ impl Browser {
 
     /// Resize the window to the whole page height, then save a PNG screenshot at `path`.
     pub async fn screenshot(&self, path: &Path) {
+        // The content's own height (the document's is at least the current window's).
         let height = self
-            .eval("Math.ceil(document.documentElement.scrollHeight)")
+            .eval("Math.ceil(document.body.getBoundingClientRect().bottom + window.scrollY)")
             .await
             .as_u64()
             .unwrap_or(1600)

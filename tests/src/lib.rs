@@ -394,11 +394,12 @@ impl Api {
     }
 }
 
-/// A scene of `scenes/` made slow (platens 100× slower): it runs for minutes, so a test can
-/// act on it mid-run.
+/// The tiny scene made slow (no mass scaling, platens at 5 mm/s: over a million steps to the
+/// peak), so a test can act on it mid-run; the cancel flag is still checked every few ms.
 pub fn slow_tiny_scene() -> Value {
     let mut s = scene("tiny-ucs.json");
-    s["loading"]["platen_velocity_m_s"] = 0.01.into();
+    s["numerics"]["mass_scaling"] = 1.0.into();
+    s["loading"]["platen_velocity_m_s"] = 0.005.into();
     s
 }
 

@@ -41,11 +41,12 @@ async fn a_worker_killed_mid_job_loses_its_lease_and_the_job_completes_once_else
         1,
         "still leased to the dead worker"
     );
+    // No --until-empty: the queue is empty until the dead worker's lease expires.
     let mut b = worker(
         dir.path(),
         "b",
         &server.url,
-        &["--concurrency", "1", "--until-empty", "--empty-wait-s", "1"],
+        &["--concurrency", "1", "--poll-s", "0.2"],
     );
     api.wait_count(id, "succeeded", 1, Duration::from_secs(120))
         .await;
@@ -53,6 +54,7 @@ async fn a_worker_killed_mid_job_loses_its_lease_and_the_job_completes_once_else
         killed.elapsed() >= Duration::from_millis(1500),
         "re-leased only after expiry"
     );
+    b.signal("TERM");
     assert_eq!(b.wait_exit(Duration::from_secs(60)), Some(0));
     let jobs = api.jobs(id).await;
     assert_eq!(jobs.len(), 1);

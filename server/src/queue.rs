@@ -67,7 +67,7 @@ pub fn new_token() -> String {
 }
 
 /// Lease the highest-priority, oldest claimable job to `worker`, or `None` when nothing is
-/// claimable (empty queue, or every queued job is in its backoff).
+/// claimable (empty queue, or every queued job is in its backoff). One statement.
 pub async fn claim(
     conn: &mut SqliteConnection,
     cfg: &QueueConfig,
@@ -75,21 +75,15 @@ pub async fn claim(
     token: &str,
     now: i64,
 ) -> Result<Option<Lease>, sqlx::Error> {
-    sqlx::query(
-        "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, 0)
-         ON CONFLICT (name) DO UPDATE SET last_seen = excluded.last_seen",
-    )
-    .bind(worker)
-    .bind(now)
-    .execute(&mut *conn)
-    .await?;
     let expires = now + cfg.lease_ms;
     let row = sqlx::query(
         "UPDATE jobs SET state = 'running', lease_token = ?1, lease_expires_at = ?2, worker = ?3,
                 started_at = ?4, updated_at = ?4, progress = 0
          WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before <= ?4
                      ORDER BY priority DESC, id LIMIT 1)
-         RETURNING id, sweep_id, point_id, realization, attempt",
+         RETURNING id, sweep_id, point_id, realization, attempt,
+                   (SELECT scene FROM points WHERE points.id = jobs.point_id) AS scene,
+                   (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
     .bind(token)
     .bind(expires)
@@ -103,16 +97,8 @@ pub async fn claim(
     let job: i64 = row.get("id");
     let point: i64 = row.get("point_id");
     let realization: i64 = row.get("realization");
-    let (scene_text, seed): (String, i64) = sqlx::query_as(
-        "SELECT p.scene, s.seed FROM points p JOIN sweeps s ON s.id = p.sweep_id WHERE p.id = ?1",
-    )
-    .bind(point)
-    .fetch_one(&mut *conn)
-    .await?;
-    sqlx::query("UPDATE workers SET claims = claims + 1 WHERE name = ?1")
-        .bind(worker)
-        .execute(&mut *conn)
-        .await?;
+    let scene_text: String = row.get("scene");
+    let seed: i64 = row.get("seed");
     let mut scene: serde_json::Value = serde_json::from_str(&scene_text)
         .map_err(|e| sqlx::Error::Decode(format!("point {point} scene: {e}").into()))?;
     scene["seed"] = serde_json::Value::from(seed as u64);
@@ -182,9 +168,12 @@ pub enum Completed {
     Stored(i64),
     /// This same lease had already stored its result (a retried post): nothing new.
     Repeat,
+    /// The summary's (seed, realization) are not the job's, which are given; the caller must
+    /// roll back.
+    WrongJob(u64, u64),
 }
 
-/// Store the result of a valid lease and mark the job succeeded.
+/// Store the result of a valid lease and mark the job succeeded (two statements).
 pub async fn complete(
     conn: &mut SqliteConnection,
     job: i64,
@@ -198,7 +187,8 @@ pub async fn complete(
         "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, updated_at = ?1,
                 lease_expires_at = NULL
          WHERE id = ?2 AND state = 'running' AND lease_token = ?3 AND lease_expires_at > ?1
-         RETURNING sweep_id, point_id, realization, attempt, worker",
+         RETURNING sweep_id, point_id, realization, attempt, worker,
+                   (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
     .bind(now)
     .bind(job)
@@ -217,8 +207,13 @@ pub async fn complete(
         });
     };
     let sweep: i64 = row.get("sweep_id");
+    let seed: i64 = row.get("seed");
+    let realization: i64 = row.get("realization");
+    if summary.seed != seed as u64 || summary.realization != realization as u64 {
+        return Ok(Ok(Completed::WrongJob(seed as u64, realization as u64)));
+    }
     let c = &summary.cracks;
-    let result_id: i64 = sqlx::query_scalar(
+    sqlx::query(
         "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
              peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
              crack_initiation_mpa, crack_damage_mpa,
@@ -226,16 +221,15 @@ pub async fn complete(
              homophase_mode_i, homophase_mode_ii, homophase_mixed,
              interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
              grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
-             energy_balance_error, stopped_because, created_at)
-         VALUES (?1, ?2, ?3, (SELECT seed FROM sweeps WHERE id = ?2), ?4, ?5, ?6,
-             ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22,
-             ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31)
-         RETURNING id",
+             energy_balance_error, stopped_because, created_at, summary, curve)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
+             ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34)",
     )
     .bind(job)
     .bind(sweep)
     .bind(row.get::<i64, _>("point_id"))
-    .bind(row.get::<i64, _>("realization"))
+    .bind(seed)
+    .bind(realization)
     .bind(row.get::<i64, _>("attempt"))
     .bind(row.get::<Option<String>, _>("worker"))
     .bind(summary.peak_stress_mpa)
@@ -263,30 +257,100 @@ pub async fn complete(
     .bind(summary.energy.balance_error)
     .bind(&summary.stopped_because)
     .bind(now)
-    .fetch_one(&mut *conn)
+    .bind(summary_json)
+    .bind(curve)
+    .execute(&mut *conn)
     .await?;
-    sqlx::query("INSERT INTO result_documents (result_id, summary, curve) VALUES (?1, ?2, ?3)")
-        .bind(result_id)
-        .bind(summary_json)
-        .bind(curve)
-        .execute(&mut *conn)
-        .await?;
+    add_to_point_stats(conn, sweep, row.get("point_id"), summary).await?;
     Ok(Ok(Completed::Stored(sweep)))
 }
 
-/// The (seed, realization) a job's summary must carry.
-pub async fn job_identity(
+/// Fold one result into its point's running aggregates (one UPSERT). Values are appended as
+/// little-endian f64 bytes; `||` joins the bytes as text and the CAST keeps them a BLOB.
+async fn add_to_point_stats(
     conn: &mut SqliteConnection,
-    job: i64,
-) -> Result<Option<(u64, u64)>, sqlx::Error> {
-    let row: Option<(i64, i64)> = sqlx::query_as(
-        "SELECT s.seed, j.realization FROM jobs j JOIN sweeps s ON s.id = j.sweep_id
-         WHERE j.id = ?1",
+    sweep: i64,
+    point: i64,
+    summary: &Summary,
+) -> Result<(), sqlx::Error> {
+    let c = &summary.cracks;
+    sqlx::query(
+        "INSERT INTO point_stats (point_id, sweep_id, n,
+             peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
+             nu_sum, nu_sum_sq, nu_min, nu_max,
+             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+             homophase_mode_i, homophase_mode_ii, homophase_mixed,
+             interphase_mode_i, interphase_mode_ii, interphase_mixed,
+             peak_values, e_values, nu_values)
+         VALUES (?1, ?2, 1, ?3, ?3 * ?3, ?3, ?3, ?4, ?4 * ?4, ?4, ?4, ?5, ?5 * ?5, ?5, ?5,
+             ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)
+         ON CONFLICT (point_id) DO UPDATE SET
+             n = n + 1,
+             peak_sum = peak_sum + excluded.peak_sum,
+             peak_sum_sq = peak_sum_sq + excluded.peak_sum_sq,
+             peak_min = MIN(peak_min, excluded.peak_min),
+             peak_max = MAX(peak_max, excluded.peak_max),
+             e_sum = e_sum + excluded.e_sum,
+             e_sum_sq = e_sum_sq + excluded.e_sum_sq,
+             e_min = MIN(e_min, excluded.e_min),
+             e_max = MAX(e_max, excluded.e_max),
+             nu_sum = nu_sum + excluded.nu_sum,
+             nu_sum_sq = nu_sum_sq + excluded.nu_sum_sq,
+             nu_min = MIN(nu_min, excluded.nu_min),
+             nu_max = MAX(nu_max, excluded.nu_max),
+             intraphase_mode_i = intraphase_mode_i + excluded.intraphase_mode_i,
+             intraphase_mode_ii = intraphase_mode_ii + excluded.intraphase_mode_ii,
+             intraphase_mixed = intraphase_mixed + excluded.intraphase_mixed,
+             homophase_mode_i = homophase_mode_i + excluded.homophase_mode_i,
+             homophase_mode_ii = homophase_mode_ii + excluded.homophase_mode_ii,
+             homophase_mixed = homophase_mixed + excluded.homophase_mixed,
+             interphase_mode_i = interphase_mode_i + excluded.interphase_mode_i,
+             interphase_mode_ii = interphase_mode_ii + excluded.interphase_mode_ii,
+             interphase_mixed = interphase_mixed + excluded.interphase_mixed,
+             peak_values = CAST(peak_values || excluded.peak_values AS BLOB),
+             e_values = CAST(e_values || excluded.e_values AS BLOB),
+             nu_values = CAST(nu_values || excluded.nu_values AS BLOB)",
     )
-    .bind(job)
-    .fetch_optional(&mut *conn)
+    .bind(point)
+    .bind(sweep)
+    .bind(summary.peak_stress_mpa)
+    .bind(summary.youngs_modulus_gpa)
+    .bind(summary.poisson_ratio)
+    .bind(c.intraphase.mode_i as i64)
+    .bind(c.intraphase.mode_ii as i64)
+    .bind(c.intraphase.mixed as i64)
+    .bind(c.homophase.mode_i as i64)
+    .bind(c.homophase.mode_ii as i64)
+    .bind(c.homophase.mixed as i64)
+    .bind(c.interphase.mode_i as i64)
+    .bind(c.interphase.mode_ii as i64)
+    .bind(c.interphase.mixed as i64)
+    .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
+    .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
+    .bind(summary.poisson_ratio.to_le_bytes().to_vec())
+    .execute(&mut *conn)
     .await?;
-    Ok(row.map(|(s, r)| (s as u64, r as u64)))
+    Ok(())
+}
+
+/// Record that workers were seen: `(name, last seen, claims granted since the last flush)`.
+pub async fn record_workers(
+    conn: &mut SqliteConnection,
+    seen: &[(String, i64, u64)],
+) -> Result<(), sqlx::Error> {
+    for (name, last_seen, claims) in seen {
+        sqlx::query(
+            "INSERT INTO workers (name, first_seen, last_seen, claims) VALUES (?1, ?2, ?2, ?3)
+             ON CONFLICT (name) DO UPDATE SET last_seen = MAX(last_seen, excluded.last_seen),
+                                              claims = claims + excluded.claims",
+        )
+        .bind(name)
+        .bind(last_seen)
+        .bind(*claims as i64)
+        .execute(&mut *conn)
+        .await?;
+    }
+    Ok(())
 }
 
 /// A worker gives up on its lease. Retryable failures go back to the queue at once with

@@ -52,6 +52,15 @@ async fn sweep_round_trip_submit_claim_heartbeat_result_stats_export() {
         let (code, body) = s.result(&lease, 150.0 + 10.0 * strength).await;
         assert_eq!(code, 200, "{body}");
         assert_eq!(body["stored"], true);
+        // Statistics follow every stored result (the per-sweep cache is invalidated).
+        let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
+        let n: u64 = stats["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["n"].as_u64().unwrap())
+            .sum();
+        assert_eq!(n, seen.len() as u64);
     }
     seen.sort_by(|a, b| a.partial_cmp(b).unwrap());
     assert_eq!(
@@ -334,6 +343,8 @@ async fn operations_endpoints_answer() {
     s.submit(&sweep_body(&[4.0], 2)).await;
     let lease = s.claim("w").await.unwrap();
     s.result(&lease, 100.0).await;
+    // Workers are recorded by the reaper's next pass (every 50 ms here).
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
     let m = s
         .http
         .get(s.url("/metrics"))
@@ -347,6 +358,8 @@ async fn operations_endpoints_answer() {
     assert!(m.contains("grainfrac_jobs{state=\"succeeded\"} 1"), "{m}");
     assert!(m.contains("grainfrac_results_total 1"), "{m}");
     assert!(m.contains("grainfrac_lease_expiries_total 0"), "{m}");
+    assert!(m.contains("grainfrac_workers_seen 1"), "{m}");
+    assert!(m.contains("grainfrac_active_leases 0"), "{m}");
     let doc = s.get_json("/openapi.json").await;
     assert!(
         doc["paths"]["/api/v1/jobs/claim"]["post"].is_object(),

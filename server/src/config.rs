@@ -44,10 +44,18 @@ pub struct Config {
     /// Read-only database connections for queries.
     #[arg(long, env = "GRAINFRAC_READ_CONNECTIONS", default_value_t = 4)]
     pub read_connections: u32,
-    /// Workers to run inside this process. Not available yet: a value above 0 is logged and
-    /// ignored; run `grainfrac-worker --server URL` instead.
+    /// Workers to run inside this process (the embedded default; one realization each, the
+    /// cores shared among them). 0: none, run `grainfrac-worker --server URL` elsewhere.
     #[arg(long, env = "GRAINFRAC_LOCAL_WORKERS", default_value_t = 0)]
     pub local_workers: u32,
+    /// Submit this sweep file once listening (a sweep request; a string `scene` is a scene file
+    /// relative to it).
+    #[arg(long, value_name = "SWEEP.json")]
+    pub submit: Option<PathBuf>,
+    /// With --submit: wait until that sweep is done, print its statistics table and the
+    /// dashboard URL, then shut down (exit code 1 if a job failed).
+    #[arg(long, requires = "submit")]
+    pub exit_when_done: bool,
 }
 
 impl Config {

@@ -12,6 +12,7 @@ pub mod db;
 pub mod error;
 pub mod expand;
 pub mod extract;
+pub mod local_workers;
 pub mod metrics;
 pub mod queue;
 pub mod routes;
@@ -178,13 +179,6 @@ pub async fn serve(
             path: config.db.display().to_string(),
             source,
         })?;
-    if config.local_workers > 0 {
-        tracing::warn!(
-            requested = config.local_workers,
-            "--local-workers is not available yet: no workers were started; run \
-             `grainfrac-worker --server http://{addr}` instead"
-        );
-    }
     let state = AppState {
         db: db.clone(),
         queue: config.queue(),
@@ -203,8 +197,10 @@ pub async fn serve(
     let app = router(state, &config);
     tracing::info!(%addr, db = %config.db.display(), "grainfrac-server listening");
     let mut rx = stop_rx;
+    // Local workers and --submit; on shutdown they drain before the HTTP server stops.
+    let embedded = local_workers::start(&config, addr);
     tokio::spawn(async move {
-        shutdown.await;
+        embedded.run_until(shutdown).await;
         let _ = stop_tx.send(true);
     });
     let result = axum::serve(listener, app)

@@ -24,6 +24,9 @@ async fn main() {
         eprintln!("grainfrac-server: {e}");
         std::process::exit(2);
     }
+    if grainfrac_server::local_workers::demo_failed() {
+        std::process::exit(1);
+    }
 }
 
 /// Resolves on SIGINT (Ctrl-C) or SIGTERM.

@@ -1,0 +1,269 @@
+//! The embedded default: `grainfrac-server --local-workers N` also runs N workers in this
+//! process (the pull loop of `grainfrac-worker`, over loopback HTTP like any other worker, with
+//! the real FDEM core), so one command on a laptop is a complete installation.
+//!
+//! With `--submit SWEEP.json` the server submits that sweep once it listens (a sweep request
+//! whose `scene` may be a file name relative to the sweep file); with `--exit-when-done` it
+//! waits until the submitted sweep has no queued or running job, prints its statistics table
+//! and the dashboard URL, and shuts down (exit code 1 when a job failed). On shutdown the
+//! local workers drain first: running realizations get a short grace, then are handed back,
+//! and only then does the HTTP server stop.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use grainfrac_core::wire::{SweepCreated, SweepStatus};
+use grainfrac_worker::pull::{PullConfig, PullError, PullReport, available_cores, pull};
+use grainfrac_worker::runner::CoreRunner;
+use grainfrac_worker::shutdown::Shutdown;
+use serde_json::Value;
+
+use crate::Config;
+
+/// Grace of running local realizations when the server is stopped.
+const LOCAL_GRACE: Duration = Duration::from_secs(10);
+
+static DEMO_FAILED: AtomicBool = AtomicBool::new(false);
+
+/// Whether the `--submit … --exit-when-done` sweep ended with failed jobs (or could not be
+/// submitted); `main` turns this into exit code 1.
+pub fn demo_failed() -> bool {
+    DEMO_FAILED.load(Ordering::SeqCst)
+}
+
+/// What the server runs besides the API: local workers and the submitted sweep.
+pub struct Embedded {
+    workers: Option<(
+        Shutdown,
+        tokio::task::JoinHandle<Result<PullReport, PullError>>,
+    )>,
+    demo: Option<tokio::task::JoinHandle<()>>,
+}
+
+/// The URL the embedded parts use to reach this server (loopback when it listens on any).
+pub fn self_url(addr: SocketAddr) -> String {
+    let ip = if addr.ip().is_unspecified() {
+        IpAddr::V4(Ipv4Addr::LOCALHOST)
+    } else {
+        addr.ip()
+    };
+    format!("http://{}", SocketAddr::new(ip, addr.port()))
+}
+
+/// Start the local workers and the `--submit` task, as `config` asks (nothing when it asks
+/// for neither). Needs the tokio runtime the server runs on.
+pub fn start(config: &Config, addr: SocketAddr) -> Embedded {
+    let url = self_url(addr);
+    let workers = (config.local_workers > 0).then(|| {
+        let n = config.local_workers as usize;
+        let mut c = PullConfig::new(url.clone());
+        c.token = config.worker_token.clone();
+        c.concurrency = n;
+        c.threads_per_job = (available_cores() / n).max(1);
+        c.name = format!("local-{}", std::process::id());
+        c.poll = Duration::from_millis(500);
+        c.grace = LOCAL_GRACE;
+        tracing::info!(
+            workers = n,
+            threads_per_job = c.threads_per_job,
+            "starting local workers"
+        );
+        let shutdown = Shutdown::new();
+        let task = tokio::spawn(pull(c, Arc::new(CoreRunner), shutdown.clone()));
+        (shutdown, task)
+    });
+    let demo = config.submit.clone().map(|file| {
+        let token = config.submitter_token.clone();
+        let exit = config.exit_when_done;
+        tokio::spawn(async move {
+            if let Err(e) = submit_and_watch(&url, token, &file, exit).await {
+                eprintln!("grainfrac-server: --submit {}: {e}", file.display());
+                DEMO_FAILED.store(true, Ordering::SeqCst);
+            }
+        })
+    });
+    if config.exit_when_done && demo.is_none() {
+        tracing::warn!("--exit-when-done has no effect without --submit");
+    }
+    Embedded {
+        workers,
+        demo: if config.exit_when_done { demo } else { None },
+    }
+}
+
+impl Embedded {
+    /// Wait for `shutdown` (or, with `--exit-when-done`, for the submitted sweep to finish),
+    /// then drain the local workers. The HTTP server must still be up while this runs.
+    pub async fn run_until(mut self, shutdown: impl std::future::Future<Output = ()>) {
+        match self.demo.take() {
+            Some(demo) => {
+                tokio::select! {
+                    _ = shutdown => {}
+                    _ = demo => {}
+                }
+            }
+            None => shutdown.await,
+        }
+        if let Some((stop, task)) = self.workers.take() {
+            stop.drain(LOCAL_GRACE);
+            match task.await {
+                Ok(Ok(r)) => tracing::info!(
+                    delivered = r.delivered,
+                    handed_back = r.handed_back,
+                    "local workers stopped"
+                ),
+                Ok(Err(e)) => tracing::error!(error = %e, "local workers failed"),
+                Err(e) => tracing::error!(error = %e, "local workers panicked"),
+            }
+        }
+    }
+}
+
+/// Read a sweep file; a string `scene` is a scene file relative to the sweep file.
+pub fn read_sweep_file(path: &Path) -> Result<Value, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read: {e}"))?;
+    let mut v: Value = serde_json::from_str(&text).map_err(|e| format!("not JSON: {e}"))?;
+    if let Some(name) = v.get("scene").and_then(Value::as_str) {
+        let scene_path: PathBuf = path.parent().unwrap_or(Path::new(".")).join(name);
+        let scene_text = std::fs::read_to_string(&scene_path)
+            .map_err(|e| format!("scene {}: {e}", scene_path.display()))?;
+        v["scene"] = serde_json::from_str(&scene_text)
+            .map_err(|e| format!("scene {}: not JSON: {e}", scene_path.display()))?;
+    }
+    Ok(v)
+}
+
+async fn submit_and_watch(
+    url: &str,
+    token: Option<String>,
+    file: &Path,
+    wait: bool,
+) -> Result<(), String> {
+    let body = read_sweep_file(file)?;
+    let http = reqwest::Client::builder()
+        .timeout(Duration::from_secs(30))
+        .build()
+        .map_err(|e| e.to_string())?;
+    let with_auth = |r: reqwest::RequestBuilder| match &token {
+        Some(t) => r.bearer_auth(t),
+        None => r,
+    };
+    let resp = with_auth(http.post(format!("{url}/api/v1/sweeps")).json(&body))
+        .send()
+        .await
+        .map_err(|e| e.to_string())?;
+    if resp.status() != reqwest::StatusCode::CREATED {
+        let status = resp.status();
+        return Err(format!(
+            "submission refused ({status}): {}",
+            resp.text().await.unwrap_or_default()
+        ));
+    }
+    let created: SweepCreated = resp.json().await.map_err(|e| e.to_string())?;
+    println!(
+        "submitted sweep {} ({} points, {} jobs); dashboard: {url}/",
+        created.id, created.points, created.jobs
+    );
+    if !wait {
+        return Ok(());
+    }
+    let t0 = Instant::now();
+    let mut last_done = u64::MAX;
+    let status = loop {
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let s: SweepStatus =
+            match with_auth(http.get(format!("{url}/api/v1/sweeps/{}", created.id)))
+                .send()
+                .await
+            {
+                Ok(r) => r.json().await.map_err(|e| e.to_string())?,
+                Err(e) => return Err(e.to_string()),
+            };
+        let c = s.counts;
+        let done = c.succeeded + c.failed + c.cancelled;
+        if done != last_done {
+            last_done = done;
+            println!(
+                "[{:6.1} s] {done}/{} done ({} running, {} failed)",
+                t0.elapsed().as_secs_f64(),
+                s.jobs,
+                c.running,
+                c.failed
+            );
+        }
+        if c.queued + c.running == 0 {
+            break s;
+        }
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    let stats: Value = with_auth(http.get(format!("{url}/api/v1/sweeps/{}/stats", created.id)))
+        .send()
+        .await
+        .map_err(|e| e.to_string())?
+        .json()
+        .await
+        .map_err(|e| e.to_string())?;
+    print!("{}", stats_table(&stats));
+    println!(
+        "sweep {}: {} succeeded, {} failed in {wall:.1} s ({:.2} realizations/min); dashboard: {url}/",
+        created.id,
+        status.counts.succeeded,
+        status.counts.failed,
+        status.counts.succeeded as f64 / wall * 60.0
+    );
+    if status.counts.failed > 0 {
+        DEMO_FAILED.store(true, Ordering::SeqCst);
+    }
+    Ok(())
+}
+
+/// The statistics of a sweep as a plain-text table: one row per point.
+pub fn stats_table(stats: &Value) -> String {
+    let f = |v: &Value, d: usize| match v.as_f64() {
+        Some(x) => format!("{x:.d$}"),
+        None => "-".into(),
+    };
+    let mut out = String::new();
+    out.push_str(&format!(
+        "{:<40} {:>3} {:>9} {:>7} {:>19} {:>8} {:>6} {:>7} {:>8}\n",
+        "point", "n", "UCS MPa", "sd", "95% CI", "E GPa", "nu", "Weib m", "cracks"
+    ));
+    for p in stats["points"].as_array().into_iter().flatten() {
+        let params = match p["params"].as_object() {
+            Some(m) if !m.is_empty() => m
+                .iter()
+                .map(|(k, v)| {
+                    // The last two path segments: `interphase.tensile_strength_mpa=6`.
+                    let short: Vec<&str> = k.rsplitn(3, '.').take(2).collect();
+                    format!(
+                        "{}={v}",
+                        short.into_iter().rev().collect::<Vec<_>>().join(".")
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(" "),
+            _ => format!("point {}", p["point"]),
+        };
+        let ps = &p["peak_stress_mpa"];
+        let ci = match ps["ci95"].as_array() {
+            Some(a) if a.len() == 2 => format!("[{}, {}]", f(&a[0], 1), f(&a[1], 1)),
+            _ => "-".into(),
+        };
+        out.push_str(&format!(
+            "{:<40} {:>3} {:>9} {:>7} {:>19} {:>8} {:>6} {:>7} {:>8}\n",
+            params,
+            p["n"],
+            f(&ps["mean"], 1),
+            f(&ps["sd"], 1),
+            ci,
+            f(&p["youngs_modulus_gpa"]["mean"], 1),
+            f(&p["poisson_ratio"]["mean"], 3),
+            f(&p["weibull"]["modulus"], 1),
+            f(&p["cracks_per_realization"], 1),
+        ));
+    }
+    out
+}

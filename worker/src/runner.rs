@@ -97,7 +97,11 @@ pub trait Runner: Send + Sync + 'static {
 pub struct CoreRunner;
 
 impl Runner for CoreRunner {
-    fn run(&self, scene: &serde_json::Value, control: &RunControl) -> Result<RunOutput, RunFailure> {
+    fn run(
+        &self,
+        scene: &serde_json::Value,
+        control: &RunControl,
+    ) -> Result<RunOutput, RunFailure> {
         use grainfrac_core::labtest::{Progress, RunError, RunOptions, run_scene};
         let scene = grainfrac_core::Scene::from_json_str(&scene.to_string()).map_err(|e| {
             RunFailure::BadScene(if e.field.is_empty() {
@@ -109,7 +113,9 @@ impl Runner for CoreRunner {
         let progress_of = control.clone();
         let options = RunOptions {
             cancel: Some(control.cancel_flag()),
-            progress: Some(Box::new(move |p: &Progress| progress_of.set_progress(p.fraction))),
+            progress: Some(Box::new(move |p: &Progress| {
+                progress_of.set_progress(p.fraction)
+            })),
             max_steps: None,
         };
         match run_scene(&scene, options) {

@@ -189,8 +189,7 @@ fn deploy_files_keep_their_structural_promises() {
     );
     let user = d
         .lines()
-        .filter(|l| l.starts_with("USER "))
-        .next_back()
+        .rfind(|l| l.starts_with("USER "))
         .expect("USER in the runtime stage");
     assert!(!user.contains("root") && !user.contains(" 0"), "{user}");
     assert!(d.contains("COPY --from=build"));

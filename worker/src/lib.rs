@@ -14,6 +14,7 @@ pub mod pull_cmd;
 pub mod run_cmd;
 pub mod runner;
 pub mod shutdown;
+pub mod study_cmd;
 
 use std::process::ExitCode;
 
@@ -55,6 +56,7 @@ pub fn run_cli(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Some(Command::Mesh(args)) => mesh_cmd::run(&args),
         Some(Command::Run(args)) => run_cmd::run(&args),
+        Some(Command::Study(args)) => study_cmd::run(&args),
         None => match cli.pull.server {
             Some(_) => pull_cmd::run(&cli.pull),
             None => Err(CliError::BadInput(

@@ -136,11 +136,11 @@ impl Proc {
         self.child.id()
     }
 
-    /// Send `signal` (`TERM`, `KILL`, ...) with kill(1).
+    /// Send `signal` (`TERM`, `INT`, ...) with the shell's built-in kill (no procps needed).
     pub fn signal(&self, signal: &str) {
-        let s = Command::new("kill")
-            .arg(format!("-{signal}"))
-            .arg(self.pid().to_string())
+        let s = Command::new("sh")
+            .arg("-c")
+            .arg(format!("kill -s {signal} {}", self.pid()))
             .status()
             .unwrap();
         assert!(s.success(), "kill -{signal} {}", self.pid());

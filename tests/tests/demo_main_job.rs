@@ -59,15 +59,22 @@ fn the_main_job_runs_the_demo_sweep_with_local_workers_and_prints_its_stats() {
         stdout.contains(&format!("dashboard: http://127.0.0.1:{port}/")),
         "{stdout}"
     );
-    // One table row per interphase strength, each with n = 4.
-    for v in ["4.0", "6.0", "8.0"] {
+    // One table row per interphase cohesion, each with n = 4; weaker boundaries, weaker rock
+    // (same seeds at every point, so the comparison is paired).
+    let mut means = Vec::new();
+    for v in ["10.0", "22.0", "34.0"] {
         let row = stdout
             .lines()
-            .find(|l| l.starts_with(&format!("interphase.tensile_strength_mpa={v}")))
+            .find(|l| l.starts_with(&format!("interphase.cohesion_mpa={v}")))
             .unwrap_or_else(|| panic!("no row for {v}:\n{stdout}"));
         let n: Vec<&str> = row.split_whitespace().collect();
         assert_eq!(n[1], "4", "{row}");
         let ucs: f64 = n[2].parse().unwrap();
         assert!(ucs > 20.0 && ucs < 1000.0, "{row}");
+        means.push(ucs);
     }
+    assert!(
+        means[0] < means[2],
+        "UCS at c = 10 MPa below c = 34 MPa: {means:?}"
+    );
 }

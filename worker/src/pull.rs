@@ -346,7 +346,12 @@ impl Slot {
                 r = &mut solve => break r,
                 _ = tick.tick(), if !matches!(stop, Some(Stop::LeaseLost | Stop::SweepCancelled)) => {
                     let sent = Instant::now();
-                    match self.client.heartbeat(lease.job, &lease.lease_token, control.progress()).await {
+                    // A hung server must not hold up the loop past the next beat.
+                    let beat = self.client.heartbeat(lease.job, &lease.lease_token, control.progress());
+                    let answer = tokio::time::timeout(every.max(Duration::from_secs(1)), beat)
+                        .await
+                        .unwrap_or_else(|_| Err(CallError::Unreachable("heartbeat timed out".into())));
+                    match answer {
                         Ok(r) => lease_end = sent + Duration::from_secs_f64(r.lease_s.max(0.05)),
                         Err(e @ (CallError::Conflict { .. } | CallError::NotFound(_))) => {
                             let why = match &e {

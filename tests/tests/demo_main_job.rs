@@ -11,8 +11,9 @@ use grainfrac_tests::{bin, free_port, repo};
 fn the_main_job_runs_the_demo_sweep_with_local_workers_and_prints_its_stats() {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
+    let server = bin("grainfrac-server");
     let t = Instant::now();
-    let mut child = Command::new(bin("grainfrac-server"))
+    let mut child = Command::new(server)
         .current_dir(repo())
         .args(["--db"])
         .arg(dir.path().join("demo.sqlite"))

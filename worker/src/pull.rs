@@ -152,7 +152,15 @@ pub async fn pull(
     if config.concurrency == 0 {
         return Err(PullError::Config("--concurrency must be at least 1".into()));
     }
-    if !(config.server.starts_with("http://") || config.server.starts_with("https://")) {
+    if config.server.starts_with("https://") {
+        // reqwest is built without TLS (see the workspace dependencies).
+        return Err(PullError::Config(format!(
+            "--server {}: this build speaks plain HTTP only; use http:// inside the cluster or \
+             put a TLS-terminating proxy next to the worker",
+            config.server
+        )));
+    }
+    if !config.server.starts_with("http://") {
         return Err(PullError::Config(format!(
             "--server {}: give an http:// URL, e.g. http://127.0.0.1:8080",
             config.server

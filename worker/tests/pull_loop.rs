@@ -350,3 +350,19 @@ async fn an_unreachable_server_is_retried_with_backoff_until_it_appears() {
     assert_eq!(report.delivered, 3, "{report:?}");
     assert_eq!(server.counts(sweep).await["succeeded"], 3);
 }
+
+#[tokio::test]
+async fn unusable_server_urls_and_zero_slots_are_refused_up_front() {
+    let runner = Stepper::new(1, Duration::from_millis(1));
+    for (url, slots, needle) in [
+        ("https://127.0.0.1:1", 1, "plain HTTP only"),
+        ("127.0.0.1:8080", 1, "give an http:// URL"),
+        ("http://127.0.0.1:1", 0, "at least 1"),
+    ] {
+        let r = pull(config(url, slots), runner.clone(), Shutdown::new()).await;
+        match r {
+            Err(e) => assert!(e.to_string().contains(needle), "{url}: {e}"),
+            Ok(r) => panic!("{url}: accepted ({r:?})"),
+        }
+    }
+}

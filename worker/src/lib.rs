@@ -12,9 +12,9 @@ pub mod mesh_cmd;
 pub mod pull;
 pub mod pull_cmd;
 pub mod run_cmd;
-pub mod study_cmd;
 pub mod runner;
 pub mod shutdown;
+pub mod study_cmd;
 
 use std::process::ExitCode;
 

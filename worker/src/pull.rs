@@ -152,7 +152,15 @@ pub async fn pull(
     if config.concurrency == 0 {
         return Err(PullError::Config("--concurrency must be at least 1".into()));
     }
-    if !(config.server.starts_with("http://") || config.server.starts_with("https://")) {
+    if config.server.starts_with("https://") {
+        // reqwest is built without TLS (see the workspace dependencies).
+        return Err(PullError::Config(format!(
+            "--server {}: this build speaks plain HTTP only; use http:// inside the cluster or \
+             put a TLS-terminating proxy next to the worker",
+            config.server
+        )));
+    }
+    if !config.server.starts_with("http://") {
         return Err(PullError::Config(format!(
             "--server {}: give an http:// URL, e.g. http://127.0.0.1:8080",
             config.server
@@ -346,7 +354,12 @@ impl Slot {
                 r = &mut solve => break r,
                 _ = tick.tick(), if !matches!(stop, Some(Stop::LeaseLost | Stop::SweepCancelled)) => {
                     let sent = Instant::now();
-                    match self.client.heartbeat(lease.job, &lease.lease_token, control.progress()).await {
+                    // A hung server must not hold up the loop past the next beat.
+                    let beat = self.client.heartbeat(lease.job, &lease.lease_token, control.progress());
+                    let answer = tokio::time::timeout(every.max(Duration::from_secs(1)), beat)
+                        .await
+                        .unwrap_or_else(|_| Err(CallError::Unreachable("heartbeat timed out".into())));
+                    match answer {
                         Ok(r) => lease_end = sent + Duration::from_secs_f64(r.lease_s.max(0.05)),
                         Err(e @ (CallError::Conflict { .. } | CallError::NotFound(_))) => {
                             let why = match &e {

@@ -46,7 +46,17 @@ if [ ! -s /etc/munge/munge.key ]; then
   chown munge:munge /etc/munge/munge.key
   chmod 0400 /etc/munge/munge.key
 fi
-running() { [ -s "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+# A pid file counts only if its process is alive (not a zombie) and is the daemon it names:
+# after a machine's processes were killed, stale pid files may point at reused pids.
+running() {
+  local pid
+  [ -s "$1" ] || return 1
+  pid=$(cat "$1")
+  [ -r "/proc/$pid/stat" ] || return 1
+  [ "$(awk '{print $3}' "/proc/$pid/stat")" != Z ] || return 1
+  case "$(cat "/proc/$pid/comm" 2>/dev/null)" in "$(basename "$1" .pid)"*) return 0 ;; esac
+  return 1
+}
 if ! running /run/munge/munged.pid; then
   log "starting munged"
   runuser -u munge -- /usr/sbin/munged

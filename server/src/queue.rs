@@ -7,7 +7,7 @@
 //! (fencing). Attempts are 1-based: a job is claimed at its current attempt, and a retry (lease
 //! expiry or retryable failure) returns it to the queue at attempt + 1 until `max_attempts`.
 
-use grainfrac_core::summary::Summary;
+use grainfrac_core::summary::{CrackCounts, Summary};
 use grainfrac_core::wire::JobState;
 use sqlx::{Row, SqliteConnection};
 
@@ -213,7 +213,7 @@ pub async fn complete(
         return Ok(Ok(Completed::WrongJob(seed as u64, realization as u64)));
     }
     let c = &summary.cracks;
-    sqlx::query(
+    let query = sqlx::query(
         "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
              peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
              crack_initiation_mpa, crack_damage_mpa,
@@ -237,32 +237,38 @@ pub async fn complete(
     .bind(summary.poisson_ratio)
     .bind(summary.strain_at_peak)
     .bind(summary.crack_initiation_mpa)
-    .bind(summary.crack_damage_mpa)
-    .bind(c.intraphase.mode_i as i64)
-    .bind(c.intraphase.mode_ii as i64)
-    .bind(c.intraphase.mixed as i64)
-    .bind(c.homophase.mode_i as i64)
-    .bind(c.homophase.mode_ii as i64)
-    .bind(c.homophase.mixed as i64)
-    .bind(c.interphase.mode_i as i64)
-    .bind(c.interphase.mode_ii as i64)
-    .bind(c.interphase.mixed as i64)
-    .bind(c.total as i64)
-    .bind(summary.grains as i64)
-    .bind(summary.triangles as i64)
-    .bind(summary.cohesive_elements as i64)
-    .bind(summary.steps as i64)
-    .bind(summary.wall_s)
-    .bind(summary.element_steps_per_s)
-    .bind(summary.energy.balance_error)
-    .bind(&summary.stopped_because)
-    .bind(now)
-    .bind(summary_json)
-    .bind(curve)
-    .execute(&mut *conn)
-    .await?;
+    .bind(summary.crack_damage_mpa);
+    bind_crack_counts(query, c)
+        .bind(c.total as i64)
+        .bind(summary.grains as i64)
+        .bind(summary.triangles as i64)
+        .bind(summary.cohesive_elements as i64)
+        .bind(summary.steps as i64)
+        .bind(summary.wall_s)
+        .bind(summary.element_steps_per_s)
+        .bind(summary.energy.balance_error)
+        .bind(&summary.stopped_because)
+        .bind(now)
+        .bind(summary_json)
+        .bind(curve)
+        .execute(&mut *conn)
+        .await?;
     add_to_point_stats(conn, sweep, row.get("point_id"), summary).await?;
     Ok(Ok(Completed::Stored(sweep)))
+}
+
+/// Bind the nine crack counts, kind-major (intraphase, homophase, interphase) and mode-minor
+/// (I, II, mixed): the column order of both `results` and `point_stats`.
+fn bind_crack_counts<'q>(
+    mut query: sqlx::query::Query<'q, sqlx::Sqlite, sqlx::sqlite::SqliteArguments>,
+    c: &CrackCounts,
+) -> sqlx::query::Query<'q, sqlx::Sqlite, sqlx::sqlite::SqliteArguments> {
+    for kind in [&c.intraphase, &c.homophase, &c.interphase] {
+        for n in [kind.mode_i, kind.mode_ii, kind.mixed] {
+            query = query.bind(n as i64);
+        }
+    }
+    query
 }
 
 /// Fold one result into its point's running aggregates (one UPSERT). Values are appended as
@@ -274,7 +280,7 @@ async fn add_to_point_stats(
     summary: &Summary,
 ) -> Result<(), sqlx::Error> {
     let c = &summary.cracks;
-    sqlx::query(
+    let query = sqlx::query(
         "INSERT INTO point_stats (point_id, sweep_id, n,
              peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
              nu_sum, nu_sum_sq, nu_min, nu_max,
@@ -315,21 +321,13 @@ async fn add_to_point_stats(
     .bind(sweep)
     .bind(summary.peak_stress_mpa)
     .bind(summary.youngs_modulus_gpa)
-    .bind(summary.poisson_ratio)
-    .bind(c.intraphase.mode_i as i64)
-    .bind(c.intraphase.mode_ii as i64)
-    .bind(c.intraphase.mixed as i64)
-    .bind(c.homophase.mode_i as i64)
-    .bind(c.homophase.mode_ii as i64)
-    .bind(c.homophase.mixed as i64)
-    .bind(c.interphase.mode_i as i64)
-    .bind(c.interphase.mode_ii as i64)
-    .bind(c.interphase.mixed as i64)
-    .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
-    .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
-    .bind(summary.poisson_ratio.to_le_bytes().to_vec())
-    .execute(&mut *conn)
-    .await?;
+    .bind(summary.poisson_ratio);
+    bind_crack_counts(query, c)
+        .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
+        .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
+        .bind(summary.poisson_ratio.to_le_bytes().to_vec())
+        .execute(&mut *conn)
+        .await?;
     Ok(())
 }
 

@@ -319,6 +319,12 @@ pub struct Numerics {
     /// Density scaling k² is applied as ρ·mass_scaling (default 1: none).
     #[serde(default = "one")]
     pub mass_scaling: f64,
+    /// Selective mass scaling, a quantile q in [0, 0.5) (default 0: off): every triangle whose
+    /// own stable step (PHYSICS.md §6 rule of thumb) is below the q-quantile of the mesh's gets
+    /// the density that lifts its step to that quantile. A few slivers where grain boundaries
+    /// nearly touch otherwise set the step of the whole mesh; the summary reports the mass added.
+    #[serde(default)]
+    pub selective_mass_scaling: f64,
     /// Joints may break (default true; `elastic` forces false).
     #[serde(default = "yes")]
     pub fracture: bool,
@@ -334,6 +340,7 @@ impl Default for Numerics {
             time_step_safety: default_safety(),
             damping_factor: 1.0,
             mass_scaling: 1.0,
+            selective_mass_scaling: 0.0,
             fracture: true,
             contact: true,
         }
@@ -524,6 +531,12 @@ impl Scene {
             return Err(SceneError::new(
                 "numerics.mass_scaling",
                 "must be ≥ 1 (1 means none)",
+            ));
+        }
+        if !(0.0..0.5).contains(&n.selective_mass_scaling) {
+            return Err(SceneError::new(
+                "numerics.selective_mass_scaling",
+                "must lie in [0, 0.5) (a quantile of the triangles' stable steps; 0 means none)",
             ));
         }
         Ok(())

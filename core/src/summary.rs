@@ -92,6 +92,10 @@ pub struct Summary {
     pub steps: u64,
     /// Time step, s.
     pub time_step_s: f64,
+    /// Mass added by `numerics.selective_mass_scaling`, as a fraction of the specimen's mass
+    /// (0 when off; absent in summaries from before it existed).
+    #[serde(default)]
+    pub added_mass_fraction: f64,
     /// Wall time of the whole realization, s.
     pub wall_s: f64,
     /// (triangles + cohesive elements) × steps / solver wall time.

@@ -31,6 +31,7 @@ impl Runner for Instant0 {
                 nodes: 3,
                 steps: 1,
                 time_step_s: 1e-8,
+                added_mass_fraction: 0.0,
                 wall_s: 0.0,
                 element_steps_per_s: 0.0,
                 peak_stress_mpa: 100.0,

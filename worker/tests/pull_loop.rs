@@ -67,6 +67,7 @@ fn summary_of(scene: &Value) -> Summary {
         nodes: 3,
         steps: 1,
         time_step_s: 1e-8,
+        added_mass_fraction: 0.0,
         wall_s: 0.01,
         element_steps_per_s: 1.0,
         peak_stress_mpa: 100.0 + scene["realization"].as_f64().unwrap(),

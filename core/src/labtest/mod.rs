@@ -368,6 +368,7 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
         nodes: mesh.n_nodes() as u64,
         steps,
         time_step_s: solver.dt_s(),
+        added_mass_fraction: solver.time_step().added_mass_fraction,
         wall_s: t_start.elapsed().as_secs_f64(),
         element_steps_per_s: if solver_wall > 0.0 {
             solver.n_elements() as f64 * steps as f64 / solver_wall

@@ -232,6 +232,14 @@ impl std::fmt::Debug for Solver {
     }
 }
 
+/// A triangle's own stable step by the rule of thumb of PHYSICS.md §6, s: the smaller of the
+/// joint-penalty limit 0.66·h·√(ρ/p) and the bulk limit h/c_p, with h its smallest altitude (m),
+/// ρ its density (kg/m³, mass scaling included) and p the joint penalty (Pa).
+fn own_step_estimate(phase: &PhaseMaterial, h_m: f64, penalty_pa: f64) -> f64 {
+    let pen = 0.66 * h_m * (phase.density_kg_m3 / penalty_pa).sqrt();
+    pen.min(h_m / phase.p_wave_speed_m_s())
+}
+
 impl Solver {
     /// A solver for a scene's materials and numerics on its mesh, with contact on (default
     /// parameters) when the scene asks for it.
@@ -284,11 +292,25 @@ impl Solver {
         .map_err(SolverError::InvalidMesh)?;
 
         let n = mesh.n_nodes();
+        let own_steps: Vec<f64> = (0..tri.len())
+            .map(|t| {
+                own_step_estimate(
+                    &materials.phases[mesh.tri_phase[t] as usize],
+                    triangle::min_altitude(mesh, t),
+                    penalty_pa,
+                )
+            })
+            .collect();
+        let (mass_factor, _) =
+            time_step::selective_mass_factors(&own_steps, params.selective_mass_quantile);
         let mut mass = vec![0.0; n];
+        let (mut base_mass, mut added_mass) = (0.0, 0.0);
         for (t, k) in tri.iter().enumerate() {
             let rho = materials.phases[mesh.tri_phase[t] as usize].density_kg_m3;
+            base_mass += rho * k.volume;
+            added_mass += (mass_factor[t] - 1.0) * rho * k.volume;
             for node in FdemMesh::tri_nodes(t) {
-                mass[node] = rho * k.volume / 3.0;
+                mass[node] = mass_factor[t] * rho * k.volume / 3.0;
             }
         }
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
@@ -348,6 +370,7 @@ impl Solver {
                 estimate_s: 0.0,
                 omega_max: 0.0,
                 dt_s: 0.0,
+                added_mass_fraction: added_mass / base_mass,
             },
             x: mesh.node_x.clone(),
             y: mesh.node_y.clone(),
@@ -395,13 +418,16 @@ impl Solver {
         let h_min = (0..self.tri.len())
             .map(|t| triangle::min_altitude(&self.mesh, t))
             .fold(f64::INFINITY, f64::min);
-        let mut estimate = f64::INFINITY;
-        for t in 0..self.tri.len() {
-            let m = &materials.phases[self.mesh.tri_phase[t] as usize];
-            let h = triangle::min_altitude(&self.mesh, t);
-            let pen = 0.66 * h * (m.density_kg_m3 / self.penalty_pa).sqrt();
-            estimate = estimate.min(pen).min(h / m.p_wave_speed_m_s());
-        }
+        // The rule of thumb with each triangle's own (possibly scaled) density.
+        let estimate = (0..self.tri.len())
+            .map(|t| {
+                let nd = FdemMesh::tri_nodes(t);
+                let rho = &materials.phases[self.mesh.tri_phase[t] as usize];
+                let scale = 3.0 * self.mass[nd[0]] / (rho.density_kg_m3 * self.tri[t].volume);
+                own_step_estimate(rho, triangle::min_altitude(&self.mesh, t), self.penalty_pa)
+                    * scale.sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
         let start = || time_step::start_vector(&self.mesh.node_x, &self.mesh.node_y);
         // Stiffness: K·u = −f(X + εu)/ε with linear joints (the law's tangent at rest).
         let eps = 1e-6 * h_min;
@@ -451,6 +477,7 @@ impl Solver {
             (estimate, estimate)
         };
         TimeStepInfo {
+            added_mass_fraction: self.time_step.added_mass_fraction,
             critical_s: critical,
             undamped_critical_s: undamped,
             estimate_s: estimate,

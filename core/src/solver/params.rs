@@ -17,6 +17,9 @@ pub struct SolverParams {
     pub damping_factor: f64,
     /// Density multiplier k² for mass scaling, – (default 1: none).
     pub mass_scaling: f64,
+    /// Selective mass scaling: triangles whose own stable step is below this quantile of the
+    /// mesh's get the density that lifts their step to it, – (default 0: off).
+    pub selective_mass_quantile: f64,
     /// Joints may soften and break (default true).
     pub fracture: bool,
     /// Contact between broken pieces and platens (default true; inert without a contact model).
@@ -43,6 +46,7 @@ impl Default for SolverParams {
             time_step_safety: 0.3,
             damping_factor: 1.0,
             mass_scaling: 1.0,
+            selective_mass_quantile: 0.0,
             fracture: true,
             contact: true,
             contact_friction: 0.5,
@@ -64,6 +68,7 @@ impl SolverParams {
             time_step_safety: n.time_step_safety,
             damping_factor: n.damping_factor,
             mass_scaling: n.mass_scaling,
+            selective_mass_quantile: n.selective_mass_scaling,
             fracture: n.fracture && scene.test.kind != crate::scene::TestKind::Elastic,
             contact: n.contact,
             contact_friction: scene

@@ -19,6 +19,8 @@ pub struct TimeStepInfo {
     pub omega_max: f64,
     /// Step in use, s.
     pub dt_s: f64,
+    /// Mass added by selective mass scaling, as a fraction of the specimen's mass, –.
+    pub added_mass_fraction: f64,
 }
 
 /// Largest eigenvalue of M⁻¹A for a symmetric positive semi-definite A given by `apply`
@@ -79,4 +81,31 @@ pub fn start_vector(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
 /// Critical step of central differences for ω_max with damping ratio ξ: (2/ω)(√(1+ξ²) − ξ).
 pub fn damped_critical_step(omega_max: f64, xi: f64) -> f64 {
     2.0 / omega_max * ((1.0 + xi * xi).sqrt() - xi)
+}
+
+/// Selective mass scaling (PHYSICS.md §6: the smallest elements set the step).
+///
+/// `steps[t]` is each triangle's own rule-of-thumb stable step (s). Every triangle below the
+/// `quantile` of them gets its density multiplied by (Δt_q/Δt_t)², which raises its own step to
+/// Δt_q; the others keep factor 1. Returns the factors (–) and Δt_q (s). `quantile` 0 (or an
+/// empty mesh) gives all ones. The rank is ⌊q·(n−1)⌋ of the sorted steps, so the result depends on
+/// the mesh only (deterministic, thread-independent).
+pub fn selective_mass_factors(steps: &[f64], quantile: f64) -> (Vec<f64>, f64) {
+    if quantile <= 0.0 || steps.is_empty() {
+        return (vec![1.0; steps.len()], 0.0);
+    }
+    let mut sorted = steps.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let floor = sorted[((quantile * (sorted.len() - 1) as f64) as usize).min(sorted.len() - 1)];
+    let factors = steps
+        .iter()
+        .map(|&dt| {
+            if dt < floor {
+                (floor / dt).powi(2)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (factors, floor)
 }

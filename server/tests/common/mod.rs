@@ -201,6 +201,7 @@ pub fn summary(seed: u64, realization: u64, peak: f64, e_gpa: f64, nu: f64) -> S
         nodes: 42_000,
         steps: 300_000,
         time_step_s: 1.1e-8,
+        added_mass_fraction: 0.0,
         wall_s: 25.0,
         element_steps_per_s: 1.7e8,
         peak_stress_mpa: peak,

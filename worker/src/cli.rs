@@ -35,9 +35,17 @@ pub struct StudyArgs {
     /// Output directory (created; not touched when the scene is rejected).
     #[arg(long)]
     pub out: PathBuf,
-    /// Solver threads.
+    /// Solver threads per run.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Runs at once (each with `--threads` threads; keep jobs × threads ≤ cores for honest wall
+    /// times).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Further scenes to run and compare against the reference (e.g. the production defaults,
+    /// which coarsen several knobs at once). Repeatable.
+    #[arg(long)]
+    pub compare: Vec<PathBuf>,
 }
 
 /// Arguments of `run`.

@@ -3,25 +3,33 @@
 //! shows its cost").
 //!
 //! The scene itself is the **reference** (treat it as the finest, slowest, most accurate set-up
-//! you would trust). Each variant coarsens one knob from the reference, same seed and
+//! you would trust). Each variant changes one knob from the reference, same seed and
 //! realization:
 //!
 //! | axis | variants |
 //! |---|---|
-//! | `mesh.element_size_mm` | ×1.5, ×2 (capped by the scene's size rules) |
-//! | `loading.platen_velocity_m_s` | ×2, ×4 |
+//! | `mesh.element_size_mm` | ×1.25, ×1.5 (capped by the scene's size rules) |
+//! | `loading.platen_velocity_m_s` | ×2, ×4, ×8 |
 //! | `numerics.time_step_safety` | ×1.5, ×2 (at most 0.9) |
 //! | `numerics.mass_scaling` | ×4, ×16 |
+//! | `numerics.selective_mass_scaling` | 0.01, 0.02, 0.05 (set, not scaled) |
 //! | `numerics.penalty_factor` | ×0.5, ×0.25 |
+//! | `numerics.damping_factor` | ×0.5, ×0.25 |
 //!
-//! For every run: wall time and the relative error against the reference of Young's modulus,
-//! peak stress and crack count. Writes `DIR/study.csv`, `DIR/study.md` (the table),
-//! `DIR/study.svg` (wall time against relative error, one panel per quantity) and every run's
-//! own result files in `DIR/<axis>_<factor>/`. A variant the scene rules reject (e.g. an element
-//! size too coarse for the grains) is skipped with a note; a run that fails is reported as failed.
+//! `--compare SCENE` adds runs of other scenes (same comparison), typically the production
+//! defaults, which coarsen several knobs at once. For every run: wall time and the relative error
+//! against the reference of Young's modulus, peak stress and crack count. Writes
+//! `DIR/study.csv`, `DIR/study.md` (the table), `DIR/study.svg` (wall time against relative
+//! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
+//! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
+//! with a note; a run that fails is reported as failed. `--jobs N` runs N at once; each run is
+//! deterministic on its own, so the results do not depend on N (wall times do, when N × threads
+//! exceeds the cores).
 
 use std::fmt::Write as _;
 use std::fs;
+use std::path::PathBuf;
+use std::sync::Mutex;
 
 use grainfrac_core::Scene;
 use grainfrac_core::labtest::{RunOptions, run_scene};
@@ -32,27 +40,47 @@ use crate::CliError;
 use crate::cli::StudyArgs;
 use crate::run_cmd::{init_logging, load_scene};
 
-/// The knobs and their coarsening factors.
-pub const AXES: [(&str, [f64; 2]); 5] = [
-    ("mesh.element_size_mm", [1.5, 2.0]),
-    ("loading.platen_velocity_m_s", [2.0, 4.0]),
-    ("numerics.time_step_safety", [1.5, 2.0]),
-    ("numerics.mass_scaling", [4.0, 16.0]),
-    ("numerics.penalty_factor", [0.5, 0.25]),
+/// How a knob is varied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Variation {
+    /// Multiply the reference value by each factor.
+    Factors(&'static [f64]),
+    /// Set each value (the "factor" column then holds the value too).
+    Values(&'static [f64]),
+}
+
+/// The knobs and how each is varied.
+pub const AXES: [(&str, Variation); 7] = [
+    ("mesh.element_size_mm", Variation::Factors(&[1.25, 1.5])),
+    (
+        "loading.platen_velocity_m_s",
+        Variation::Factors(&[2.0, 4.0, 8.0]),
+    ),
+    ("numerics.time_step_safety", Variation::Factors(&[1.5, 2.0])),
+    ("numerics.mass_scaling", Variation::Factors(&[4.0, 16.0])),
+    (
+        "numerics.selective_mass_scaling",
+        Variation::Values(&[0.01, 0.02, 0.05]),
+    ),
+    ("numerics.penalty_factor", Variation::Factors(&[0.5, 0.25])),
+    ("numerics.damping_factor", Variation::Factors(&[0.5, 0.25])),
 ];
+
+/// Axis name of the `--compare` rows.
+pub const COMPARE: &str = "compare";
 
 /// One run of the study.
 #[derive(Debug, Clone)]
 pub struct StudyRow {
-    /// Dotted path of the knob (`reference` for the reference run).
+    /// Dotted path of the knob (`reference` for the reference run, `compare` for `--compare`).
     pub axis: String,
-    /// Factor applied to the reference value.
+    /// Factor applied to the reference value (the value itself for [`Variation::Values`]).
     pub factor: f64,
     /// The knob's value in this run.
     pub value: f64,
     /// The run's summary (None when it failed or was skipped).
     pub summary: Option<Summary>,
-    /// Why it has no summary.
+    /// Why it has no summary (or, for `compare`, which scene it was).
     pub note: String,
 }
 
@@ -69,85 +97,141 @@ pub fn rel_err(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Run `study`.
-pub fn run(args: &StudyArgs) -> Result<(), CliError> {
-    let scene = load_scene(&args.scene)?;
-    init_logging(false);
-    if args.threads == 0 {
-        return Err(CliError::BadInput("--threads: must be at least 1".into()));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads)
-        .build()
-        .map_err(|e| CliError::Failed(format!("thread pool: {e}")))?;
-    let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", args.out.display()));
-    fs::create_dir_all(&args.out).map_err(failed)?;
+/// One planned run: (axis, factor, value, output folder name, scene or why it was rejected, note).
+struct Planned {
+    axis: String,
+    factor: f64,
+    value: f64,
+    name: String,
+    scene: Result<Scene, String>,
+    note: String,
+}
 
+/// The variants of the reference, in table order.
+fn plan(scene: &Scene) -> Vec<Planned> {
     let base = scene.to_value();
-    let mut plan: Vec<(String, f64, Result<Scene, String>)> =
-        vec![("reference".into(), 1.0, Ok(scene.clone()))];
-    for (axis, factors) in AXES {
-        for f in factors {
-            let mut v = base.clone();
-            let slot = get_mut(&mut v, axis);
-            let mut x = slot.as_f64().unwrap_or(0.0) * f;
+    let mut out = vec![Planned {
+        axis: "reference".into(),
+        factor: 1.0,
+        value: 0.0,
+        name: "reference".into(),
+        scene: Ok(scene.clone()),
+        note: String::new(),
+    }];
+    for (axis, variation) in AXES {
+        let reference = get_mut(&mut base.clone(), axis).as_f64().unwrap_or(0.0);
+        let (factors, set) = match variation {
+            Variation::Factors(f) => (f, false),
+            Variation::Values(v) => (v, true),
+        };
+        for &f in factors {
+            let mut x = if set { f } else { reference * f };
             if axis == "numerics.time_step_safety" {
                 x = x.min(0.9);
             }
-            *slot = x.into();
-            plan.push((
-                axis.to_string(),
-                f,
-                Scene::from_value(&v).map_err(|e| e.to_string()),
-            ));
+            if set && x == reference {
+                continue;
+            }
+            let mut v = base.clone();
+            *get_mut(&mut v, axis) = x.into();
+            out.push(Planned {
+                axis: axis.to_string(),
+                factor: f,
+                value: x,
+                name: format!("{}_{}", axis.rsplit('.').next().unwrap_or(axis), f),
+                scene: Scene::from_value(&v).map_err(|e| e.to_string()),
+                note: String::new(),
+            });
         }
     }
-    let mut rows = Vec::new();
-    for (axis, factor, sc) in plan {
-        let value = match &sc {
-            _ if axis == "reference" => 0.0,
-            Ok(s) => get_mut(&mut s.to_value(), &axis).as_f64().unwrap_or(0.0),
-            // Rejected: the value that was asked for.
-            Err(_) => get_mut(&mut base.clone(), &axis).as_f64().unwrap_or(0.0) * factor,
-        };
-        let row = match sc {
-            Err(e) => StudyRow {
-                axis,
-                factor,
-                value,
-                summary: None,
-                note: format!("skipped: {e}"),
-            },
-            Ok(s) => {
-                tracing::info!(axis = axis.as_str(), factor, "study run");
-                let name = if axis == "reference" {
-                    "reference".to_string()
-                } else {
-                    format!("{}_{}", axis.rsplit('.').next().unwrap_or(&axis), factor)
-                };
-                match pool.install(|| run_scene(&s, RunOptions::default())) {
-                    Ok(r) => {
-                        write_results(&args.out.join(&name), &r, &s).map_err(failed)?;
-                        StudyRow {
-                            axis,
-                            factor,
-                            value,
-                            summary: Some(r.summary),
-                            note: String::new(),
-                        }
-                    }
-                    Err(e) => StudyRow {
-                        axis,
-                        factor,
-                        value,
-                        summary: None,
-                        note: format!("failed: {e}"),
-                    },
-                }
-            }
-        };
-        rows.push(row);
+    out
+}
+
+/// Run `study`.
+pub fn run(args: &StudyArgs) -> Result<(), CliError> {
+    let scene = load_scene(&args.scene)?;
+    let mut planned = plan(&scene);
+    for (i, path) in args.compare.iter().enumerate() {
+        let other = load_scene(path)?;
+        planned.push(Planned {
+            axis: COMPARE.into(),
+            factor: 1.0,
+            value: 0.0,
+            name: format!("compare_{i}"),
+            scene: Ok(other),
+            note: path.display().to_string(),
+        });
     }
+    init_logging(false);
+    if args.threads == 0 || args.jobs == 0 {
+        return Err(CliError::BadInput(
+            "--threads and --jobs: must be at least 1".into(),
+        ));
+    }
+    let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", args.out.display()));
+    fs::create_dir_all(&args.out).map_err(failed)?;
+
+    // A shared queue of plan indices; each of `jobs` runners takes the next one.
+    let next = Mutex::new(0usize);
+    let rows: Vec<Mutex<Option<StudyRow>>> = planned.iter().map(|_| Mutex::new(None)).collect();
+    let out_dirs: Vec<PathBuf> = planned.iter().map(|p| args.out.join(&p.name)).collect();
+    let write_error = Mutex::new(None::<String>);
+    std::thread::scope(|scope| {
+        for _ in 0..args.jobs {
+            scope.spawn(|| {
+                let pool = match rayon::ThreadPoolBuilder::new()
+                    .num_threads(args.threads)
+                    .build()
+                {
+                    Ok(p) => p,
+                    Err(e) => {
+                        *write_error.lock().unwrap() = Some(format!("thread pool: {e}"));
+                        return;
+                    }
+                };
+                loop {
+                    let i = {
+                        let mut n = next.lock().unwrap();
+                        let i = *n;
+                        *n += 1;
+                        i
+                    };
+                    let Some(p) = planned.get(i) else { break };
+                    let row = |summary, note| StudyRow {
+                        axis: p.axis.clone(),
+                        factor: p.factor,
+                        value: p.value,
+                        summary,
+                        note,
+                    };
+                    let r = match &p.scene {
+                        Err(e) => row(None, format!("skipped: {e}")),
+                        Ok(s) => {
+                            tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
+                            match pool.install(|| run_scene(s, RunOptions::default())) {
+                                Ok(r) => {
+                                    if let Err(e) = write_results(&out_dirs[i], &r, s) {
+                                        *write_error.lock().unwrap() =
+                                            Some(format!("{}: {e}", out_dirs[i].display()));
+                                    }
+                                    row(Some(r.summary), p.note.clone())
+                                }
+                                Err(e) => row(None, format!("failed: {e}")),
+                            }
+                        }
+                    };
+                    *rows[i].lock().unwrap() = Some(r);
+                }
+            });
+        }
+    });
+    if let Some(e) = write_error.into_inner().unwrap() {
+        return Err(CliError::Failed(e));
+    }
+    let rows: Vec<StudyRow> = rows
+        .into_iter()
+        .filter_map(|r| r.into_inner().unwrap())
+        .collect();
     let reference = rows[0]
         .summary
         .clone()
@@ -217,10 +301,15 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
         match &r.summary {
             Some(s) => {
                 let e = errors(s, reference);
+                let knob = if r.axis == COMPARE {
+                    format!("{COMPARE}: {}", r.note)
+                } else {
+                    r.axis.clone()
+                };
                 let _ = writeln!(
                     out,
                     "| {} | {} | {:.4} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.1} |",
-                    r.axis,
+                    knob,
                     r.factor,
                     r.value,
                     s.wall_s,
@@ -247,17 +336,18 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
 
 /// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
-    const COLOURS: [&str; 6] = [
-        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
+    const COLOURS: [&str; AXES.len() + 2] = [
+        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf",
+        "#e377c2",
     ];
     let pts: Vec<(usize, f64, [f64; 3])> = rows
         .iter()
         .filter_map(|r| {
             let s = r.summary.as_ref()?;
-            let axis = if r.axis == "reference" {
-                0
-            } else {
-                1 + AXES.iter().position(|(a, _)| *a == r.axis).unwrap_or(0)
+            let axis = match r.axis.as_str() {
+                "reference" => 0,
+                COMPARE => AXES.len() + 1,
+                a => 1 + AXES.iter().position(|(x, _)| *x == a).unwrap_or(0),
             };
             Some((axis, s.wall_s.max(1e-3), errors(s, reference)))
         })
@@ -328,7 +418,9 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
         }
     }
     let lx = pad + 3.0 * (w + pad);
-    let names = std::iter::once("reference").chain(AXES.iter().map(|(a, _)| *a));
+    let names = std::iter::once("reference")
+        .chain(AXES.iter().map(|(a, _)| *a))
+        .chain(std::iter::once("compare (defaults)"));
     for (i, n) in names.enumerate() {
         let y = pad + 14.0 + 18.0 * i as f64;
         let _ = writeln!(
@@ -419,7 +511,7 @@ mod tests {
         let svg = study_svg(&rows, &r);
         assert_eq!(
             svg.matches("<circle").count(),
-            2 * 3 + 6,
+            2 * 3 + AXES.len() + 2,
             "two runs × three panels + legend"
         );
     }

@@ -8,13 +8,12 @@
 //!
 //! | axis | variants |
 //! |---|---|
-//! | `mesh.element_size_mm` | ×1.25, ×1.5 (capped by the scene's size rules) |
+//! | `mesh.element_size_mm` | ×1.25 (capped by the scene's size rules) |
 //! | `loading.platen_velocity_m_s` | ×2, ×4, ×8 |
-//! | `numerics.time_step_safety` | ×1.5, ×2 (at most 0.9) |
-//! | `numerics.mass_scaling` | ×4, ×16 |
-//! | `numerics.selective_mass_scaling` | 0.01, 0.02, 0.05 (set, not scaled) |
-//! | `numerics.penalty_factor` | ×0.5, ×0.25 |
-//! | `numerics.damping_factor` | ×0.5, ×0.25 |
+//! | `numerics.time_step_safety` | ×2 (at most 0.9) |
+//! | `numerics.mass_scaling` | ×4 |
+//! | `numerics.selective_mass_scaling` | 0.05 (set, not scaled) |
+//! | `numerics.penalty_factor` | ×0.5 |
 //!
 //! `--compare SCENE` adds runs of other scenes (same comparison), typically the production
 //! defaults, which coarsen several knobs at once. For every run: wall time and the relative error
@@ -49,21 +48,21 @@ pub enum Variation {
     Values(&'static [f64]),
 }
 
-/// The knobs and how each is varied.
-pub const AXES: [(&str, Variation); 7] = [
-    ("mesh.element_size_mm", Variation::Factors(&[1.25, 1.5])),
+/// The knobs and how each is varied. One or a few steps per knob: at full size every run costs
+/// about a minute, and the reference several.
+pub const AXES: [(&str, Variation); 6] = [
+    ("mesh.element_size_mm", Variation::Factors(&[1.25])),
     (
         "loading.platen_velocity_m_s",
         Variation::Factors(&[2.0, 4.0, 8.0]),
     ),
-    ("numerics.time_step_safety", Variation::Factors(&[1.5, 2.0])),
-    ("numerics.mass_scaling", Variation::Factors(&[4.0, 16.0])),
+    ("numerics.time_step_safety", Variation::Factors(&[2.0])),
+    ("numerics.mass_scaling", Variation::Factors(&[4.0])),
     (
         "numerics.selective_mass_scaling",
-        Variation::Values(&[0.01, 0.02, 0.05]),
+        Variation::Values(&[0.05]),
     ),
-    ("numerics.penalty_factor", Variation::Factors(&[0.5, 0.25])),
-    ("numerics.damping_factor", Variation::Factors(&[0.5, 0.25])),
+    ("numerics.penalty_factor", Variation::Factors(&[0.5])),
 ];
 
 /// Axis name of the `--compare` rows.
@@ -337,8 +336,7 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
 /// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
     const COLOURS: [&str; AXES.len() + 2] = [
-        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf",
-        "#e377c2",
+        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#e377c2",
     ];
     let pts: Vec<(usize, f64, [f64; 3])> = rows
         .iter()

@@ -5,6 +5,7 @@
 //! outputs are pure functions of the result, so the same realization gives the same bytes
 //! (except the wall-clock fields of the summary).
 
+pub mod cracks;
 #[cfg(feature = "hdf5")]
 pub mod hdf5;
 pub mod xdmf;

@@ -21,7 +21,8 @@ pub struct Cli {
 pub enum Command {
     /// Grains and mesh only: write DIR/mesh.json (statistics) and DIR/specimen.svg.
     Mesh(MeshArgs),
-    /// One realization of a lab test: DIR/summary.json, curve.csv, specimen.svg (+ result.h5).
+    /// One realization of a lab test: DIR/summary.json, curve.csv, specimen.svg, cracks.svg
+    /// (+ result.h5).
     Run(RunArgs),
     /// Speed against error of the numerical knobs: DIR/study.csv, study.md, study.svg.
     Study(StudyArgs),

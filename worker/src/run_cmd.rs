@@ -1,10 +1,10 @@
 //! `grainfrac-worker run SCENE.json --out DIR [--threads N]`: one realization, locally, no
 //! server (SPEC.md "Commands").
 //!
-//! Writes `DIR/summary.json`, `DIR/curve.csv`, `DIR/specimen.svg` and, with `output.hdf5`,
-//! `DIR/result.h5` + `DIR/result.xdmf`. A scene that is rejected (parse, validation or meshing)
-//! exits with code 2 naming the field and writes nothing, not even DIR. Progress: a bar on a
-//! terminal (stderr), plain `tracing` log lines otherwise.
+//! Writes `DIR/summary.json`, `DIR/curve.csv`, `DIR/specimen.svg`, `DIR/cracks.svg` and, with
+//! `output.hdf5`, `DIR/result.h5` + `DIR/result.xdmf`. A scene that is rejected (parse,
+//! validation or meshing) exits with code 2 naming the field and writes nothing, not even DIR.
+//! Progress: a bar on a terminal (stderr), plain `tracing` log lines otherwise.
 
 use std::fs;
 use std::io::IsTerminal;

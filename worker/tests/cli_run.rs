@@ -115,6 +115,12 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     let svg = std::fs::read_to_string(out.join("specimen.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     assert!(svg.contains("stroke-dasharray") || svg.contains("#d62728") || svg.contains("#2ca02c"));
+    let kinds_svg = std::fs::read_to_string(out.join("cracks.svg")).unwrap();
+    assert!(kinds_svg.starts_with("<svg") && kinds_svg.trim_end().ends_with("</svg>"));
+    assert!(kinds_svg.contains(&format!(
+        "broken joints at the end: {}",
+        summary.cracks.total
+    )));
 
     // Independent reader: h5dump.
     let h5 = out.join("result.h5");
@@ -172,6 +178,9 @@ fn results_are_identical_for_any_thread_count() {
     let sa = std::fs::read(out_a.join("specimen.svg")).unwrap();
     let sb = std::fs::read(out_b.join("specimen.svg")).unwrap();
     assert!(sa == sb, "specimen.svg differs between 1 and 2 threads");
+    let ka = std::fs::read(out_a.join("cracks.svg")).unwrap();
+    let kb = std::fs::read(out_b.join("cracks.svg")).unwrap();
+    assert!(ka == kb, "cracks.svg differs between 1 and 2 threads");
 }
 
 fn assert_rejected(edit: impl FnOnce(&mut serde_json::Value), field: &str) {

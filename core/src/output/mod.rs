@@ -1,5 +1,6 @@
-//! Result files of one realization (SPEC.md): `summary.json`, `curve.csv`, `specimen.svg`, and
-//! with the `hdf5` feature `result.h5` + `result.xdmf` (ParaView).
+//! Result files of one realization (SPEC.md): `summary.json`, `curve.csv`, `specimen.svg`,
+//! `cracks.svg` (stress and crack kinds over the loading, [`cracks`]), and with the `hdf5`
+//! feature `result.h5` + `result.xdmf` (ParaView).
 //!
 //! [`write_results`] writes them all into a directory; each writer is also usable alone. Text
 //! outputs are pure functions of the result, so the same realization gives the same bytes
@@ -14,7 +15,7 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
-use crate::labtest::{RunResult, svg_cracks};
+use crate::labtest::{RunResult, measure_spec, svg_cracks};
 use crate::scene::Scene;
 use crate::summary::Summary;
 use crate::svg::SvgScene;
@@ -40,8 +41,27 @@ pub fn specimen_svg(result: &RunResult, scene: &Scene) -> String {
         .render()
 }
 
-/// Write `summary.json`, `curve.csv`, `specimen.svg` and, when the scene asks for HDF5 output
-/// (and the feature is on), `result.h5` + `result.xdmf` into `dir` (created). Returns the paths.
+/// `cracks.svg`: axial stress and the fractions of broken joints by kind against axial strain
+/// (see [`cracks`]), with the summary's crack initiation and damage stresses marked. Those are
+/// measured on the deviator in `biaxial`, so the confinement is added back to place them on the
+/// curve's σ₁.
+pub fn crack_kinds_svg(result: &RunResult, scene: &Scene) -> String {
+    let s = &result.summary;
+    let offset = measure_spec(scene).stress_offset_mpa;
+    let title = format!(
+        "{} seed {} realization {}: stress and crack kinds over the loading",
+        s.test, s.seed, s.realization
+    );
+    let markers = cracks::StressMarkers {
+        crack_initiation_mpa: s.crack_initiation_mpa.map(|v| v + offset),
+        crack_damage_mpa: s.crack_damage_mpa.map(|v| v + offset),
+    };
+    cracks::cracks_svg(&result.curve, &title, markers)
+}
+
+/// Write `summary.json`, `curve.csv`, `specimen.svg`, `cracks.svg` and, when the scene asks for
+/// HDF5 output (and the feature is on), `result.h5` + `result.xdmf` into `dir` (created).
+/// Returns the paths, in that order.
 pub fn write_results(dir: &Path, result: &RunResult, scene: &Scene) -> io::Result<Vec<PathBuf>> {
     fs::create_dir_all(dir)?;
     let mut written = Vec::new();
@@ -54,6 +74,7 @@ pub fn write_results(dir: &Path, result: &RunResult, scene: &Scene) -> io::Resul
     put("summary.json", summary_json(&result.summary))?;
     put("curve.csv", result.curve.to_csv())?;
     put("specimen.svg", specimen_svg(result, scene))?;
+    put("cracks.svg", crack_kinds_svg(result, scene))?;
     if scene.output.hdf5 {
         write_hdf5_pair(dir, result, scene, &mut written)?;
     }

@@ -62,7 +62,7 @@ pub fn kind_fractions_when_stress_reaches(
     let peak = curve.peak_index()?;
     let pts = &curve.points;
     let peak_mpa = pts[peak].axial_stress_mpa;
-    if !(peak_mpa > 0.0) || !fraction_of_peak.is_finite() {
+    if !peak_mpa.is_finite() || peak_mpa <= 0.0 || !fraction_of_peak.is_finite() {
         return None;
     }
     let level = fraction_of_peak * peak_mpa;

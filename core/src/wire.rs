@@ -108,6 +108,10 @@ pub struct ResultRequest {
     /// The realization's `curve.csv` text (header line first), if any.
     #[serde(default)]
     pub curve: Option<String>,
+    /// The realization's `specimen.svg` text (an SVG document: starts with `<svg` or `<?xml`),
+    /// if any; served back at `GET /api/v1/sweeps/{id}/jobs/{job}/specimen.svg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specimen_svg: Option<String>,
 }
 
 /// `POST /api/v1/jobs/{job}/result` 200 response.

@@ -257,6 +257,21 @@ pub async fn complete(
     Ok(Ok(Completed::Stored(sweep)))
 }
 
+/// Store the specimen picture of `job` (call in the transaction that newly stored its result,
+/// after [`complete`] answered [`Completed::Stored`]).
+pub async fn insert_specimen(
+    conn: &mut SqliteConnection,
+    job: i64,
+    svg: &str,
+) -> Result<(), sqlx::Error> {
+    sqlx::query("INSERT INTO specimens (job_id, svg) VALUES (?1, ?2)")
+        .bind(job)
+        .bind(svg)
+        .execute(&mut *conn)
+        .await?;
+    Ok(())
+}
+
 /// Bind the nine crack counts, kind-major (intraphase, homophase, interphase) and mode-minor
 /// (I, II, mixed): the column order of both `results` and `point_stats`.
 fn bind_crack_counts<'q>(

@@ -132,13 +132,15 @@ pub async fn heartbeat(
     }))
 }
 
-/// Store a result. A repeat by the same lease is 200 with `stored: false`; a stale lease is
-/// 409 and changes nothing.
+/// Store a result (and its specimen picture, when posted, in the same transaction). A repeat
+/// by the same lease is 200 with `stored: false` and stores nothing new; a stale lease is 409
+/// and changes nothing.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/result", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "ResultRequest {lease_token, summary, curve}"),
+    request_body(content = serde_json::Value, description = "ResultRequest {lease_token, summary, curve, specimen_svg}"),
     responses((status = 200, description = "ResultResponse {stored}"), (status = 409, description = "lease lost or sweep cancelled"),
-              (status = 422, description = "summary does not belong to this job")))]
+              (status = 413, description = "body larger than the server's limit"),
+              (status = 422, description = "summary does not belong to this job, or specimen_svg is not an SVG")))]
 #[tracing::instrument(name = "result", skip_all, fields(job))]
 pub async fn result(
     State(state): State<AppState>,
@@ -161,6 +163,9 @@ pub async fn result(
                 "must be a finite number",
             ));
         }
+    }
+    if let Some(svg) = req.specimen_svg.as_deref() {
+        check_specimen_svg(svg)?;
     }
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
@@ -188,6 +193,9 @@ pub async fn result(
             ),
         ));
     }
+    if let (Ok(Completed::Stored(_)), Some(svg)) = (&r, req.specimen_svg.as_deref()) {
+        queue::insert_specimen(&mut tx, job, svg).await?;
+    }
     tx.commit().await?;
     let stored = match r.map_err(|e| refused(job, e))? {
         Completed::Stored(sweep) => {
@@ -198,6 +206,22 @@ pub async fn result(
         Completed::Repeat | Completed::WrongJob(..) => false,
     };
     Ok(Json(ResultResponse { stored }))
+}
+
+/// A posted `specimen_svg` must be an SVG document: `<svg …` or `<?xml …` (then with an
+/// `<svg` element), leading whitespace allowed. It is served back as `image/svg+xml`.
+fn check_specimen_svg(svg: &str) -> AppResult<()> {
+    let head = svg.trim_start();
+    let is_svg = head.starts_with("<svg") || (head.starts_with("<?xml") && head.contains("<svg"));
+    if is_svg {
+        Ok(())
+    } else {
+        Err(AppError::invalid(
+            "invalid_field",
+            "specimen_svg",
+            "must be an SVG document (starting with <svg or <?xml); leave it out when there is no picture",
+        ))
+    }
 }
 
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.

@@ -36,7 +36,7 @@ pub fn api_routes() -> Router<AppState> {
         crate::routes::sweeps::submit, crate::routes::sweeps::list, crate::routes::sweeps::status,
         crate::routes::sweeps::cancel, crate::routes::sweeps::jobs,
         crate::routes::results::results, crate::routes::results::stats_handler,
-        crate::routes::results::curve,
+        crate::routes::results::curve, crate::routes::results::specimen,
         crate::routes::jobs::claim, crate::routes::jobs::heartbeat, crate::routes::jobs::result,
         crate::routes::jobs::fail,
         healthz, metrics,

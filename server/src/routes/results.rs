@@ -1,12 +1,12 @@
-//! Results of a sweep: the per-realization export (JSON or CSV), per-point statistics and the
-//! stress–strain curve of one realization.
+//! Results of a sweep: the per-realization export (JSON or CSV, whole or incremental),
+//! per-point statistics, and the stress–strain curve and specimen picture of one realization.
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::sync::Arc;
 
 use axum::extract::{Path, Query, State};
-use axum::http::header::CONTENT_TYPE;
+use axum::http::header::{CACHE_CONTROL, CONTENT_SECURITY_POLICY, CONTENT_TYPE};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
@@ -25,6 +25,7 @@ pub fn routes() -> Router<AppState> {
         .route("/sweeps/{id}/results", get(results))
         .route("/sweeps/{id}/stats", get(stats_handler))
         .route("/sweeps/{id}/jobs/{job}/curve", get(curve))
+        .route("/sweeps/{id}/jobs/{job}/specimen.svg", get(specimen))
 }
 
 /// `?format=json|csv`.
@@ -32,6 +33,38 @@ pub fn routes() -> Router<AppState> {
 pub struct FormatQuery {
     /// `json` (default) or `csv`.
     pub format: Option<String>,
+}
+
+/// `?format=json|csv&since=S` of the export.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+pub struct ResultsQuery {
+    /// `json` (default) or `csv`.
+    pub format: Option<String>,
+    /// Only rows stored after the row whose `seq` is S (a non-negative integer; 0 or absent:
+    /// every row). Poll with the largest `seq` seen so far to get just the new rows.
+    #[param(value_type = Option<i64>, minimum = 0)]
+    pub since: Option<String>,
+}
+
+impl ResultsQuery {
+    /// The `since` cursor: 0 when absent; a 422 naming `since` unless a non-negative integer.
+    pub fn since(&self) -> AppResult<i64> {
+        match self.since.as_deref() {
+            None => Ok(0),
+            Some(v) => v
+                .trim()
+                .parse::<i64>()
+                .ok()
+                .filter(|n| *n >= 0)
+                .ok_or_else(|| {
+                    AppError::invalid(
+                        "invalid_value",
+                        "since",
+                        format!("{v:?} is not a result sequence number (an integer >= 0)"),
+                    )
+                }),
+        }
+    }
 }
 
 /// Broken joints of one boundary kind by mode.
@@ -63,6 +96,9 @@ pub struct CrackRow {
 pub struct ResultRow {
     /// Job id.
     pub job: i64,
+    /// Storage sequence number: grows with every result the server stores (over all sweeps),
+    /// so rows stored later have larger values; the cursor of `?since=`.
+    pub seq: i64,
     /// Point id.
     pub point: i64,
     /// The point's parameter values, `{axis path: value}`.
@@ -135,17 +171,25 @@ fn crack_row(r: &sqlx::sqlite::SqliteRow, offset: usize) -> CrackRow {
 
 /// Every stored result of a sweep, one row per realization, ordered by job.
 pub async fn load_rows(pool: &SqlitePool, id: i64) -> AppResult<Vec<ResultRow>> {
+    load_rows_since(pool, id, 0).await
+}
+
+/// The results of a sweep stored after sequence number `since` (`results.id`: one writer
+/// assigns it in commit order and a reader sees a committed prefix, so polling with the
+/// largest `seq` seen misses nothing, whichever jobs finish first), ordered by job.
+pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResult<Vec<ResultRow>> {
     let rows = sqlx::query(
         "SELECT r.job_id, r.point_id, p.params, r.seed, r.realization, r.attempt,
                 r.peak_stress_mpa, r.youngs_modulus_gpa, r.poisson_ratio, r.strain_at_peak,
                 r.crack_initiation_mpa, r.crack_damage_mpa, r.wall_s, r.stopped_because, r.worker,
                 r.intraphase_mode_i, r.intraphase_mode_ii, r.intraphase_mixed,
                 r.homophase_mode_i, r.homophase_mode_ii, r.homophase_mixed,
-                r.interphase_mode_i, r.interphase_mode_ii, r.interphase_mixed
+                r.interphase_mode_i, r.interphase_mode_ii, r.interphase_mixed, r.id
          FROM results r JOIN points p ON p.id = r.point_id
-         WHERE r.sweep_id = ?1 ORDER BY r.job_id",
+         WHERE r.sweep_id = ?1 AND r.id > ?2 ORDER BY r.job_id",
     )
     .bind(id)
+    .bind(since)
     .fetch_all(pool)
     .await?;
     let mut params_cache: HashMap<i64, serde_json::Value> = HashMap::new();
@@ -163,6 +207,7 @@ pub async fn load_rows(pool: &SqlitePool, id: i64) -> AppResult<Vec<ResultRow>> 
             };
             Ok(ResultRow {
                 job: r.get(0),
+                seq: r.get(24),
                 point,
                 params,
                 seed: r.get(3),
@@ -258,8 +303,8 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
     out
 }
 
-fn want_csv(q: &FormatQuery) -> AppResult<bool> {
-    match q.format.as_deref() {
+fn want_csv(format: Option<&str>) -> AppResult<bool> {
+    match format {
         None | Some("json") => Ok(false),
         Some("csv") => Ok(true),
         Some(other) => Err(AppError::BadRequest(format!(
@@ -268,20 +313,23 @@ fn want_csv(q: &FormatQuery) -> AppResult<bool> {
     }
 }
 
-/// One row per stored realization.
+/// One row per stored realization, ordered by job; with `since`, only the rows stored after
+/// that sequence number.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/results", tag = "results",
-    params(("id" = i64, Path, description = "sweep id"), FormatQuery),
+    params(("id" = i64, Path, description = "sweep id"), ResultsQuery),
     responses((status = 200, description = "rows as JSON or CSV", body = [ResultRow]),
-              (status = 404, description = "no such sweep")))]
+              (status = 404, description = "no such sweep"),
+              (status = 422, description = "since is not an integer >= 0")))]
 #[tracing::instrument(name = "results", skip(state, q))]
 pub async fn results(
     State(state): State<AppState>,
     Path(id): Path<i64>,
-    Query(q): Query<FormatQuery>,
+    Query(q): Query<ResultsQuery>,
 ) -> AppResult<Response> {
-    let csv = want_csv(&q)?;
+    let csv = want_csv(q.format.as_deref())?;
+    let since = q.since()?;
     let axes = sweep_axes(&state.db.reader, id).await?;
-    let rows = load_rows(&state.db.reader, id).await?;
+    let rows = load_rows_since(&state.db.reader, id, since).await?;
     if csv {
         Ok((
             [(CONTENT_TYPE, "text/csv; charset=utf-8")],
@@ -623,4 +671,44 @@ pub async fn curve(
         .map(|(h, c)| (h.to_string(), serde_json::json!(c)))
         .collect();
     Ok(Json(serde_json::Value::Object(obj)).into_response())
+}
+
+/// The stored `specimen.svg` of one realization, byte for byte as its worker posted it, with a
+/// Content-Security-Policy that lets no script or outside resource run or load.
+#[utoipa::path(get, path = "/api/v1/sweeps/{id}/jobs/{job}/specimen.svg", tag = "results",
+    params(("id" = i64, Path, description = "sweep id"), ("job" = i64, Path, description = "job id")),
+    responses((status = 200, description = "the specimen picture", content_type = "image/svg+xml", body = String),
+              (status = 404, description = "no such job in this sweep, or no picture stored")))]
+#[tracing::instrument(name = "specimen", skip(state))]
+pub async fn specimen(
+    State(state): State<AppState>,
+    Path((id, job)): Path<(i64, i64)>,
+) -> AppResult<Response> {
+    let svg: Option<String> = sqlx::query_scalar(
+        "SELECT s.svg FROM specimens s JOIN jobs j ON j.id = s.job_id
+         WHERE j.sweep_id = ?1 AND s.job_id = ?2",
+    )
+    .bind(id)
+    .bind(job)
+    .fetch_optional(&state.db.reader)
+    .await?;
+    let svg = svg.ok_or_else(|| {
+        AppError::NotFound(format!(
+            "no specimen picture stored for job {job} of sweep {id}"
+        ))
+    })?;
+    Ok((
+        [
+            (CONTENT_TYPE, "image/svg+xml"),
+            (
+                CONTENT_SECURITY_POLICY,
+                "default-src 'none'; style-src 'unsafe-inline'; sandbox",
+            ),
+            (axum::http::header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+            // A job's picture is stored once and never changes.
+            (CACHE_CONTROL, "private, max-age=3600"),
+        ],
+        svg,
+    )
+        .into_response())
 }

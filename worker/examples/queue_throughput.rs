@@ -49,6 +49,7 @@ impl Runner for Instant0 {
                 "time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n0,0,0,0,0\n"
                     .into(),
             ),
+            specimen_svg: None,
         })
     }
 }

@@ -491,15 +491,30 @@ impl Slot {
         wall_s: f64,
     ) -> JobEnd {
         let peak = output.summary.peak_stress_mpa;
-        let body = ResultRequest {
+        let mut body = ResultRequest {
             lease_token: lease.lease_token.clone(),
             summary: output.summary,
             curve: output.curve,
+            specimen_svg: output.specimen_svg,
         };
-        match self
+        let mut answer = self
             .post_until(lease_end, "result", || self.client.result(lease.job, &body))
-            .await
+            .await;
+        // The picture is the only part of a result that may grow past the server's body limit:
+        // rather than lose the result, post it again without the picture.
+        if let Some(Err(CallError::Rejected { status: 413, .. })) = answer
+            && body.specimen_svg.is_some()
         {
+            let bytes = body.specimen_svg.take().map_or(0, |s| s.len());
+            tracing::warn!(
+                specimen_bytes = bytes,
+                "result too large for the server; posting it without the specimen picture"
+            );
+            answer = self
+                .post_until(lease_end, "result", || self.client.result(lease.job, &body))
+                .await;
+        }
+        match answer {
             Some(Ok(r)) => {
                 tracing::info!(
                     wall_s,

@@ -1,4 +1,5 @@
-//! What the pull loop runs: a [`Runner`] turns a leased scene into a summary and a curve.
+//! What the pull loop runs: a [`Runner`] turns a leased scene into a summary, a curve and a
+//! specimen picture.
 //!
 //! The loop only sees this trait, so its lease handling (heartbeats, cancellation, shutdown,
 //! delivery) is tested with any runner, and the real one ([`CoreRunner`]) is the FDEM core.
@@ -17,6 +18,8 @@ pub struct RunOutput {
     pub summary: Summary,
     /// `curve.csv` text, header line first.
     pub curve: Option<String>,
+    /// `specimen.svg` text (the picture `grainfrac-worker run` writes), if the runner draws one.
+    pub specimen_svg: Option<String>,
 }
 
 /// Why a run produced no result.
@@ -93,6 +96,7 @@ pub trait Runner: Send + Sync + 'static {
 
 /// The real runner: the grainfrac FDEM core ([`grainfrac_core::labtest::run_scene`]), with the
 /// cancel flag checked at every curve sample and progress taken from the run's own estimate.
+/// Its output carries the same `specimen.svg` as `grainfrac-worker run` writes.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CoreRunner;
 
@@ -124,6 +128,7 @@ impl Runner for CoreRunner {
             }
             Ok(r) => Ok(RunOutput {
                 curve: Some(r.curve.to_csv()),
+                specimen_svg: Some(grainfrac_core::output::specimen_svg(&r, &scene)),
                 summary: r.summary,
             }),
             Err(RunError::Scene(e)) => Err(RunFailure::BadScene(if e.field.is_empty() {

@@ -15,19 +15,26 @@ use grainfrac_worker::runner::{RunControl, RunFailure, RunOutput, Runner};
 use grainfrac_worker::shutdown::Shutdown;
 use serde_json::{Value, json};
 
-/// Steps of `step` each; records when it noticed a cancel.
+/// Steps of `step` each; records when it noticed a cancel. Its specimen picture names the
+/// realization, padded with a comment of `svg_pad` bytes.
 struct Stepper {
     steps: u64,
     step: Duration,
+    svg_pad: usize,
     started: AtomicU64,
     noticed_cancel: Mutex<Vec<Instant>>,
 }
 
 impl Stepper {
     fn new(steps: u64, step: Duration) -> Arc<Self> {
+        Self::with_svg_pad(steps, step, 0)
+    }
+
+    fn with_svg_pad(steps: u64, step: Duration, svg_pad: usize) -> Arc<Self> {
         Arc::new(Stepper {
             steps,
             step,
+            svg_pad,
             started: AtomicU64::new(0),
             noticed_cancel: Mutex::new(Vec::new()),
         })
@@ -51,8 +58,18 @@ impl Runner for Stepper {
                 "time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n0,0,0,0,0\n"
                     .into(),
             ),
+            specimen_svg: Some(specimen_of(scene, self.svg_pad)),
         })
     }
+}
+
+fn specimen_of(scene: &Value, pad: usize) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"40\" height=\"20\"><!--{}-->\
+         <text x=\"2\" y=\"14\">r{}</text></svg>\n",
+        "x".repeat(pad),
+        scene["realization"]
+    )
 }
 
 fn summary_of(scene: &Value) -> Summary {
@@ -92,8 +109,13 @@ struct Server {
 
 impl Server {
     async fn start(lease_s: f64) -> Server {
+        Self::start_with(lease_s, |_| {}).await
+    }
+
+    async fn start_with(lease_s: f64, tweak: impl FnOnce(&mut Config)) -> Server {
         let dir = tempfile::tempdir().unwrap();
         let mut config = Config::with_db(dir.path().join("q.sqlite"));
+        tweak(&mut config);
         config.lease_s = lease_s;
         config.reap_interval_s = 0.05;
         config.backoff_s = 0.0;
@@ -157,6 +179,17 @@ impl Server {
         v["counts"].clone()
     }
 
+    /// Status and body of `GET /api/v1{path}`.
+    async fn get_text(&self, path: &str) -> (u16, String) {
+        let r = self
+            .http
+            .get(format!("{}/api/v1{path}", self.base))
+            .send()
+            .await
+            .unwrap();
+        (r.status().as_u16(), r.text().await.unwrap())
+    }
+
     async fn wait_for(&self, sweep: i64, state: &str, n: u64) {
         let t = Instant::now();
         while t.elapsed() < Duration::from_secs(20) {
@@ -210,6 +243,44 @@ async fn until_empty_runs_every_job_once_and_exits() {
     let counts = server.counts(sweep).await;
     assert_eq!(counts["succeeded"], 7, "{counts}");
     assert_eq!(counts["running"], 0, "{counts}");
+    // Each result went in with its runner's specimen picture.
+    let (_, rows) = server.get_text(&format!("/sweeps/{sweep}/results")).await;
+    let rows: Value = serde_json::from_str(&rows).unwrap();
+    for row in rows.as_array().unwrap() {
+        let (code, svg) = server
+            .get_text(&format!("/sweeps/{sweep}/jobs/{}/specimen.svg", row["job"]))
+            .await;
+        assert_eq!(code, 200, "{svg}");
+        assert_eq!(
+            svg,
+            specimen_of(&json!({"realization": row["realization"]}), 0)
+        );
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_picture_past_the_body_limit_is_dropped_and_the_result_kept() {
+    let server = Server::start_with(5.0, |c| c.max_body_bytes = 64 * 1024).await;
+    let sweep = server.submit(2).await;
+    let runner = Stepper::with_svg_pad(1, Duration::from_millis(1), 128 * 1024);
+    let mut c = config(&server.base, 1);
+    c.until_empty = true;
+    let report = tokio::time::timeout(Duration::from_secs(30), pull(c, runner, Shutdown::new()))
+        .await
+        .expect("exits on an empty queue")
+        .unwrap();
+    assert_eq!(report.delivered, 2, "{report:?}");
+    assert_eq!(server.counts(sweep).await["succeeded"], 2);
+    let (_, rows) = server.get_text(&format!("/sweeps/{sweep}/results")).await;
+    let rows: Value = serde_json::from_str(&rows).unwrap();
+    assert_eq!(rows.as_array().unwrap().len(), 2);
+    let (code, body) = server
+        .get_text(&format!(
+            "/sweeps/{sweep}/jobs/{}/specimen.svg",
+            rows[0]["job"]
+        ))
+        .await;
+    assert_eq!(code, 404, "{body}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

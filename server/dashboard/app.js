@@ -245,7 +245,10 @@
   }
 
   // ---------- sweep page ----------
-  const view = { id: null, key: null, curves: new Map(), results: [], stats: null, status: null };
+  // `cursor`: the largest result `seq` fetched so far (rows are fetched with ?since=cursor and
+  // appended); `specimen`: the job whose picture the Specimen card shows.
+  const view = { id: null, key: null, curves: new Map(), results: [], cursor: 0, stats: null,
+    status: null, specimen: null };
 
   function sweepSkeleton(app) {
     app.replaceChildren(
@@ -260,16 +263,14 @@
         card("Poisson's ratio", "nu-card"),
         card("Stress–strain curves", "curves-card"),
         card("Specimen", "specimen-card")));
-    fill(document.getElementById("specimen-card"), h("p", { class: "note", id: "no-specimen" },
-      "No specimen picture: the server stores each realization's summary and curve, not its " +
-      "specimen.svg (that stays in the worker's output folder). Run " +
-      "grainfrac-worker run SCENE.json --out DIR locally to draw one."));
+    showSpecimen(null);
     fill(document.getElementById("curves-card"), emptyNote("Click a point in the strength chart to add its stress–strain curve."));
   }
 
   async function sweepView(app, id) {
     if (view.id !== id) {
-      Object.assign(view, { id, key: null, curves: new Map(), results: [], stats: null });
+      Object.assign(view, { id, key: null, curves: new Map(), results: [], cursor: 0, stats: null,
+        specimen: null });
       sweepSkeleton(app);
     }
     const st = await api(`/sweeps/${id}`);
@@ -278,15 +279,21 @@
     // Results and statistics only change when a job does.
     const key = STATES.map((k) => st.counts[k]).join("/") + "@" + st.updated_at;
     if (key === view.key) return;
-    // A big sweep's rows are refetched at most every 10 s while it runs.
+    // A big sweep is redrawn at most every 10 s while it runs.
     const now = Date.now();
     if (view.results.length > 5000 && now - (view.fetchedAt || 0) < 10000 && view.key) return;
     view.fetchedAt = now;
-    const [results, stats, failed] = await Promise.all([
-      api(`/sweeps/${id}/results`), api(`/sweeps/${id}/stats`),
+    // Only the rows stored since the last fetch: `seq` grows in storage order, so rows of jobs
+    // that finish late are not missed.
+    const [fresh, stats, failed] = await Promise.all([
+      api(`/sweeps/${id}/results?format=json&since=${view.cursor}`), api(`/sweeps/${id}/stats`),
       st.counts.failed ? api(`/sweeps/${id}/jobs?state=failed`) : Promise.resolve([])]);
+    if (view.id !== id) return;
     view.key = key;
-    view.results = results;
+    for (const r of fresh) {
+      view.results.push(r);
+      view.cursor = Math.max(view.cursor, r.seq);
+    }
     view.stats = stats;
     renderFailures(failed);
     renderCharts();
@@ -398,7 +405,7 @@
         cx: x, cy: f.py(r.peak_stress_mpa), r: 4.2,
         fill: ca ? ca.colour(r.params) : "#2f5d8a", "fill-opacity": 0.72,
         onclick: () => toggleCurve(r) },
-      s("title", {}, `job ${r.job}, realization ${r.realization}: ${fmt(r.peak_stress_mpa)} MPa (click for its curve)`)));
+      s("title", {}, `job ${r.job}, realization ${r.realization}: ${fmt(r.peak_stress_mpa)} MPa (click for its curve and specimen)`)));
     }
     marks.querySelectorAll(".result-mark").forEach(markPicked);
     f.plot.append(marks);
@@ -437,7 +444,8 @@
     }
     f.svg.append(legend);
     fill(el, f.svg, h("p", { class: "note" },
-      "Each dot is one realization (Voronoi seed); click one to overlay its stress–strain curve below."));
+      "Each dot is one realization (Voronoi seed); click one to overlay its stress–strain curve " +
+      "below and show its specimen picture."));
   }
 
   function histogramChart(results) {
@@ -583,11 +591,79 @@
     fill(el, f.svg, h("p", { class: "note" }, "Small dots: realizations; circles and line: mean ± 95 % CI per point."));
   }
 
+  // ---------- specimen picture ----------
+  // The picture of realization `r` (a result row), or the hint when `r` is null. Without a
+  // token the <img> loads the endpoint itself; behind a token (an <img> cannot send one) the
+  // picture is fetched with it and shown from a blob URL.
+  async function showSpecimen(r) {
+    const el = document.getElementById("specimen-card");
+    if (el.dataset.blob) { URL.revokeObjectURL(el.dataset.blob); delete el.dataset.blob; }
+    view.specimen = r ? r.job : null;
+    if (!r) {
+      fill(el, emptyNote("Click a point in the strength chart to see that realization's specimen: " +
+        "grains coloured by mineral, cracks coloured by boundary kind and dashed by mode."));
+      return;
+    }
+    const path = `/sweeps/${view.id}/jobs/${r.job}/specimen.svg`;
+    const xa = view.stats ? xAxis(view.stats) : null;
+    const ca = view.stats ? colourAxis(view.stats) : null;
+    const params = [xa, ca].filter((a) => a && a.path)
+      .map((a) => `${a.label} = ${typeof r.params[a.path] === "number" ? fmt(r.params[a.path]) : r.params[a.path]}`);
+    const what = `job ${r.job}, point ${r.point}${params.length ? " (" + params.join(", ") + ")" : ""}, ` +
+      `realization ${r.realization}`;
+    const caption = h("figcaption", { id: "specimen-caption" },
+      h("b", {}, `Job ${r.job}`), ` · point ${r.point}`, params.length ? ` (${params.join(", ")})` : "",
+      ` · realization ${r.realization} · peak ${fmt(r.peak_stress_mpa)} MPa · ${r.cracks.total} cracks`);
+    const missing = (e) => {
+      if (view.specimen !== r.job) return;
+      fill(el, h("p", { class: e.status === 404 ? "empty" : "empty err", id: "no-specimen" },
+        e.status === 404
+          ? `No picture for this realization (${what}): its worker posted none.`
+          : `The picture of ${what} could not be loaded: ${e.message}`));
+    };
+    let src = "/api/v1" + path;
+    const token = localStorage.getItem("grainfrac.token");
+    if (token) {
+      try {
+        src = URL.createObjectURL(await fetchBlob(path, token));
+      } catch (e) { missing(e); return; }
+      if (view.specimen !== r.job) { URL.revokeObjectURL(src); return; }
+      el.dataset.blob = src;
+    }
+    const img = h("img", { id: "specimen-img", class: "specimen", src, "data-job": r.job,
+      alt: `Specimen of ${what}: grains coloured by mineral, cracks by boundary kind and mode` });
+    // Only the status says why an <img> failed: ask the endpoint itself.
+    img.addEventListener("error", () => {
+      fetchBlob(path, token).then(() => missing(new Error("not an image the browser can draw")), missing);
+    });
+    fill(el, h("figure", { class: "specimen" }, h("a", { href: token ? src : "/api/v1" + path,
+      target: "_blank", rel: "noopener", title: "open the picture on its own" }, img), caption));
+  }
+  async function fetchBlob(path, token) {
+    const r = await fetch("/api/v1" + path,
+      { headers: token ? { Authorization: "Bearer " + token } : {} });
+    if (!r.ok) {
+      let msg = r.status + " " + r.statusText;
+      try { msg = (await r.json()).error.message; } catch (_) { /* not JSON */ }
+      const err = new Error(msg);
+      err.status = r.status;
+      throw err;
+    }
+    return r.blob();
+  }
+
   // ---------- curves ----------
+  // Clicking a mark adds its curve and shows its specimen; clicking it again removes the curve
+  // (and, if it was showing, the picture falls back to the last curve still shown).
   async function toggleCurve(r) {
     if (view.curves.has(r.job)) {
       view.curves.delete(r.job);
+      if (view.specimen === r.job) {
+        const rest = [...view.curves.values()];
+        showSpecimen(rest.length ? rest[rest.length - 1].row : null);
+      }
     } else {
+      showSpecimen(r);
       const colour = SERIES[[...Array(SERIES.length).keys()].find((i) =>
         ![...view.curves.values()].some((c) => c.colour === SERIES[i])) ?? view.curves.size % SERIES.length];
       view.curves.set(r.job, { row: r, colour, data: null, error: null });

@@ -1,7 +1,8 @@
 //! The dashboard in headless Chromium against a real server (in-process on 127.0.0.1:0 over a
 //! temporary SQLite file). Results go in through the worker API like a worker's would; their
-//! summaries and curves are made up here (the solver is not under test), and every sweep
-//! these tests make is named "synthetic …" so no picture passes for a real simulation.
+//! summaries, curves and specimen pictures are made up here (the solver is not under test),
+//! every sweep these tests make is named "synthetic …" and every specimen picture says
+//! "synthetic test picture", so no picture passes for a real simulation.
 //!
 //! Screenshots: `target/dashboard-screenshots/*.png`.
 
@@ -25,8 +26,49 @@ fn unit(k: u64) -> f64 {
     ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// Jobs whose made-up result comes without a specimen picture (as from an older worker).
+fn without_picture(job: i64) -> bool {
+    job % 10 == 7
+}
+
+/// A made-up specimen picture: a 12 × 24 mosaic of "grains" in the core's mineral colours with
+/// one crack across, titled as a synthetic test picture of `job`.
+fn synthetic_specimen(job: i64) -> String {
+    const MINERALS: [&str; 4] = ["#eeeeea", "#e8b7a8", "#efe3c4", "#4a3426"];
+    let (cell, cols, rows, top) = (20.0, 12, 24, 26.0);
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n\
+         <text x=\"4\" y=\"17\" font-family=\"sans-serif\" font-size=\"13\">synthetic test picture, job {job}</text>\n",
+        w = cell * cols as f64 + 8.0,
+        h = cell * rows as f64 + top + 4.0,
+    );
+    for r in 0..rows {
+        for c in 0..cols {
+            let k = (job as u64) * 1000 + (r * cols + c) as u64;
+            let colour = MINERALS[(unit(k) * 3.999) as usize];
+            svg.push_str(&format!(
+                "<rect x=\"{}\" y=\"{}\" width=\"{cell}\" height=\"{cell}\" fill=\"{colour}\" stroke=\"#555\" stroke-width=\"0.4\"/>\n",
+                4.0 + cell * c as f64,
+                top + cell * r as f64
+            ));
+        }
+    }
+    // One inclined crack through the mosaic, its angle varying with the job.
+    let (x0, x1) = (4.0, 4.0 + cell * cols as f64);
+    let y0 = top + cell * rows as f64 * (0.2 + 0.2 * unit(job as u64 + 5));
+    let y1 = top + cell * rows as f64 * (0.6 + 0.3 * unit(job as u64 + 6));
+    svg.push_str(&format!(
+        "<polyline points=\"{x0},{y0} {},{} {x1},{y1}\" fill=\"none\" stroke=\"#a8434f\" stroke-width=\"2.5\"/>\n</svg>\n",
+        (x0 + x1) / 2.0 + 10.0,
+        (y0 + y1) / 2.0 - 15.0
+    ));
+    svg
+}
+
 /// Post a made-up result for `lease` whose strength grows with the swept interphase tensile
-/// strength; returns the peak stress posted.
+/// strength, with a synthetic specimen picture unless [`without_picture`]; returns the peak
+/// stress posted.
 async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
     let scene = &lease["scene"];
     let job = lease["job"].as_i64().unwrap();
@@ -87,12 +129,11 @@ async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
             i * 2
         ));
     }
-    let r = s
-        .post(
-            &format!("/jobs/{job}/result"),
-            &json!({"lease_token": lease["lease_token"], "summary": sm, "curve": curve}),
-        )
-        .await;
+    let mut result = json!({"lease_token": lease["lease_token"], "summary": sm, "curve": curve});
+    if !without_picture(job) {
+        result["specimen_svg"] = json!(synthetic_specimen(job));
+    }
+    let r = s.post(&format!("/jobs/{job}/result"), &result).await;
     assert_eq!(r.status(), 200, "{}", r.text().await.unwrap());
     peak
 }
@@ -253,7 +294,14 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
             .await
             == true
     );
-    assert!(b.eval("!!document.getElementById('no-specimen')").await == true);
+    // Before any click the Specimen card says how to get a picture.
+    assert!(
+        b.eval(
+            "document.querySelector('#specimen-card .empty').textContent.includes('Click a point')"
+        )
+        .await
+            == true
+    );
     let links = b
         .eval("[...document.querySelectorAll('.downloads a')].map(a => a.getAttribute('href'))")
         .await;
@@ -282,6 +330,13 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
         "yes",
         "the page was reloaded"
     );
+    // It came in through an incremental fetch (?since= a cursor past 0), not a full refetch.
+    assert!(
+        b.eval("performance.getEntriesByType('resource').some(e => /\\/results\\?format=json&since=[1-9]/.test(e.name))")
+            .await
+            == true,
+        "no incremental results fetch"
+    );
     b.wait_for(
         "document.getElementById('sweep-state').textContent === 'finished'",
         WAIT,
@@ -296,21 +351,71 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
         "done"
     );
 
-    // Click two marks: their curves overlay; clicking one again removes it.
-    b.click("#scatter-card .result-mark[data-job='3']").await;
+    // Click two marks: their curves overlay; clicking one again removes it. Each click also
+    // shows that realization's specimen picture; job 27's worker posted none.
+    assert!(without_picture(27) && !without_picture(3));
+    let no_picture_of = |job: i64| {
+        format!(
+            "!!document.getElementById('no-specimen') && document.getElementById('no-specimen')
+               .textContent.startsWith('No picture for this realization (job {job},')"
+        )
+    };
+    b.click("#scatter-card .result-mark[data-job='27']").await;
     b.wait_for(
         "document.querySelectorAll('#curves-card polyline.curve').length === 1",
         WAIT,
         "one curve",
     )
     .await;
-    b.click("#scatter-card .result-mark[data-job='27']").await;
+    b.wait_for(&no_picture_of(27), WAIT, "the no-picture note of job 27")
+        .await;
+    assert_eq!(
+        b.eval("document.getElementById('specimen-img')").await,
+        Value::Null
+    );
+    b.click("#scatter-card .result-mark[data-job='3']").await;
     b.wait_for(
         "document.querySelectorAll('#curves-card polyline.curve').length === 2",
         WAIT,
         "two curves",
     )
     .await;
+    b.wait_for(
+        "(() => { const i = document.getElementById('specimen-img');
+                  return !!i && i.dataset.job === '3' && i.complete && i.naturalWidth > 0; })()",
+        WAIT,
+        "the specimen picture of job 3",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.getElementById('specimen-img').getAttribute('src')")
+            .await,
+        format!("/api/v1/sweeps/{id}/jobs/3/specimen.svg")
+    );
+    let alt = b.eval("document.getElementById('specimen-img').alt").await;
+    assert!(alt.as_str().unwrap().contains("job 3,"), "{alt}");
+    let caption = b
+        .eval("document.getElementById('specimen-caption').textContent")
+        .await;
+    let row3 = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["job"] == 3)
+        .unwrap();
+    for part in [
+        "Job 3 ·".to_string(),
+        format!("point {}", row3["point"]),
+        format!("realization {}", row3["realization"]),
+        "interphase tensile strength (MPa) = ".to_string(),
+    ] {
+        assert!(
+            caption.as_str().unwrap().contains(&part),
+            "{caption} lacks {part}"
+        );
+    }
+    b.screenshot(&screenshot_dir().join("sweep-specimen.png"))
+        .await;
     assert_eq!(
         b.eval("[...document.querySelectorAll('#curves-card polyline.curve')].map(p => +p.dataset.job).sort((a, b) => a - b)")
             .await,
@@ -321,20 +426,32 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
             .await,
         2
     );
-    // The overlay survives the next poll.
+    // The overlay and the picture survive the next poll.
     tokio::time::sleep(Duration::from_millis(2300)).await;
     assert_eq!(
         b.eval("document.querySelectorAll('#curves-card polyline.curve').length")
             .await,
         2
     );
+    assert_eq!(
+        b.eval("document.getElementById('specimen-img').dataset.job")
+            .await,
+        "3"
+    );
     b.screenshot(&screenshot_dir().join("sweep-finished.png"))
         .await;
+    // Removing job 3's curve: the picture falls back to the curve left (job 27, none).
     b.click("#scatter-card .result-mark[data-job='3']").await;
     b.wait_for(
         "document.querySelectorAll('#curves-card polyline.curve').length === 1",
         WAIT,
         "curve removed",
+    )
+    .await;
+    b.wait_for(
+        &no_picture_of(27),
+        WAIT,
+        "the picture falls back to job 27's (none)",
     )
     .await;
     assert_no_page_errors(&b).await;
@@ -599,6 +716,37 @@ async fn with_a_submitter_token_the_page_asks_for_it_once() {
         .await
         .unwrap();
     assert_eq!(r.status(), 201);
+    let id = r.json::<Value>().await.unwrap()["id"].as_i64().unwrap();
+    // One result with a picture, posted with the worker token.
+    let lease: Value = s
+        .http
+        .post(s.url("/api/v1/jobs/claim"))
+        .bearer_auth("w0rker")
+        .json(&json!({"worker": "synthetic-worker"}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let job = lease["job"].as_i64().unwrap();
+    let sm = summary(
+        lease["scene"]["seed"].as_u64().unwrap(),
+        lease["scene"]["realization"].as_u64().unwrap(),
+        160.0,
+        60.0,
+        0.25,
+    );
+    let r = s
+        .http
+        .post(s.url(&format!("/api/v1/jobs/{job}/result")))
+        .bearer_auth("w0rker")
+        .json(&json!({"lease_token": lease["lease_token"], "summary": sm,
+                      "specimen_svg": synthetic_specimen(job)}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
     let b = Browser::start(1200, 700).await;
     b.goto(&s.url("/")).await;
     b.wait_for(
@@ -629,6 +777,23 @@ async fn with_a_submitter_token_the_page_asks_for_it_once() {
         b.eval("document.getElementById('banner').hidden").await,
         true
     );
+    // An <img> cannot send the token: the picture is fetched with it and shown from a blob.
+    b.goto(&s.url(&format!("/sweeps/{id}"))).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 1",
+        WAIT,
+        "the mark behind the token",
+    )
+    .await;
+    b.click(&format!("#scatter-card .result-mark[data-job='{job}']"))
+        .await;
+    b.wait_for(
+        "(() => { const i = document.getElementById('specimen-img');
+                  return !!i && i.src.startsWith('blob:') && i.complete && i.naturalWidth > 0; })()",
+        WAIT,
+        "the picture behind the token",
+    )
+    .await;
     assert_no_page_errors(&b).await;
     drop(b);
     s.stop().await;

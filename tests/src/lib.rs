@@ -350,6 +350,24 @@ impl Api {
         v
     }
 
+    /// GET `/api/v1{path}` as raw text: (status, content type, body).
+    pub async fn get_text(&self, path: &str) -> (u16, String, String) {
+        let r = self
+            .http
+            .get(format!("{}/api/v1{path}", self.url))
+            .send()
+            .await
+            .unwrap();
+        let status = r.status().as_u16();
+        let kind = r
+            .headers()
+            .get("content-type")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+            .to_string();
+        (status, kind, r.text().await.unwrap())
+    }
+
     /// POST with no body to `/api/v1{path}` (asserting success).
     pub async fn post(&self, path: &str) -> Value {
         let r = self

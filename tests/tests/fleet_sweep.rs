@@ -1,6 +1,6 @@
 //! A sweep of 24 real realizations (scenes/tiny-sweep.json: 2 interphase strengths × 12) run by
 //! three worker processes with `--until-empty`: every job succeeds once, every worker exits 0,
-//! and the statistics agree with the result rows.
+//! the statistics agree with the result rows, and a realization's specimen picture is served.
 
 use std::time::{Duration, Instant};
 
@@ -63,6 +63,15 @@ async fn three_workers_complete_a_24_job_sweep_and_its_stats_match_its_results()
         );
         assert!(r["peak_stress_mpa"].as_f64().unwrap() > 10.0, "{r}");
     }
+    // The workers posted each realization's specimen picture; the server serves it back.
+    let r = &rows[0];
+    let (code, kind, svg) = api
+        .get_text(&format!("/sweeps/{id}/jobs/{}/specimen.svg", r["job"]))
+        .await;
+    assert_eq!((code, kind.as_str()), (200, "image/svg+xml"), "{svg}");
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(200)]);
+    let title = format!("seed {} realization {}:", r["seed"], r["realization"]);
+    assert!(svg.contains(&title), "the picture is not of {title}");
 
     let stats = api.get(&format!("/sweeps/{id}/stats")).await;
     let points = stats["points"].as_array().expect("points");

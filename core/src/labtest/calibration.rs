@@ -64,8 +64,8 @@ pub struct StrengthScaling {
 impl StrengthScaling {
     /// The values chosen for the granite scenes (see the module docs and the report).
     pub const GRANITE: StrengthScaling = StrengthScaling {
-        tensile: 0.4,
-        cohesion: 1.6,
+        tensile: 0.528,
+        cohesion: 2.112,
         friction_add_deg: 15.0,
     };
 
@@ -97,16 +97,58 @@ impl StrengthScaling {
 mod tests {
     use super::*;
 
+    fn scene(text: &str) -> Scene {
+        Scene::from_json_str(text).unwrap()
+    }
+
+    fn laws(s: &Scene) -> Vec<JointLaw> {
+        let mut v: Vec<JointLaw> = s.phases.iter().map(|p| p.joint()).collect();
+        v.push(s.boundaries.homophase.clone());
+        v.push(s.boundaries.interphase.clone());
+        v
+    }
+
+    #[test]
+    fn the_shipped_granite_scenes_are_the_calibrated_transform_of_the_mineral_laws() {
+        for (base, shipped) in [
+            (
+                include_str!("../../../scenes/calibration/ucs-granite-uncalibrated.json"),
+                include_str!("../../../scenes/ucs-granite.json"),
+            ),
+            (
+                include_str!("../../../scenes/calibration/brazilian-granite-uncalibrated.json"),
+                include_str!("../../../scenes/brazilian-granite.json"),
+            ),
+        ] {
+            let mut s = scene(base);
+            StrengthScaling::GRANITE.apply(&mut s);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1e-12);
+            for (a, b) in laws(&s).iter().zip(laws(&scene(shipped))) {
+                assert!(
+                    close(a.tensile_strength_mpa, b.tensile_strength_mpa)
+                        && close(a.cohesion_mpa, b.cohesion_mpa)
+                        && close(a.friction_angle_deg, b.friction_angle_deg)
+                        && close(a.fracture_energy_i_j_m2, b.fracture_energy_i_j_m2)
+                        && close(a.fracture_energy_ii_j_m2, b.fracture_energy_ii_j_m2),
+                    "{a:?} vs shipped {b:?}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn scaling_keeps_the_order_of_the_laws_and_their_brittleness() {
-        let mut s = Scene::from_json_str(include_str!("../../../scenes/ucs-granite.json")).unwrap();
-        let before = s.clone();
+        let before = scene(include_str!(
+            "../../../scenes/calibration/ucs-granite-uncalibrated.json"
+        ));
+        let mut s = before.clone();
         StrengthScaling::GRANITE.apply(&mut s);
         s.validate().unwrap();
         let (a, b) = (&before.boundaries.interphase, &s.boundaries.interphase);
-        assert_eq!(b.tensile_strength_mpa, 0.4 * a.tensile_strength_mpa);
-        assert_eq!(b.cohesion_mpa, 1.6 * a.cohesion_mpa);
-        assert_eq!(b.friction_angle_deg, a.friction_angle_deg + 15.0);
+        let g = StrengthScaling::GRANITE;
+        assert_eq!(b.tensile_strength_mpa, g.tensile * a.tensile_strength_mpa);
+        assert_eq!(b.cohesion_mpa, g.cohesion * a.cohesion_mpa);
+        assert_eq!(b.friction_angle_deg, a.friction_angle_deg + g.friction_add_deg);
         // G/f² unchanged: the cohesive length of every joint is kept.
         let l = |j: &JointLaw| j.fracture_energy_i_j_m2 / j.tensile_strength_mpa.powi(2);
         assert!((l(a) - l(b)).abs() < 1e-12 * l(a));

@@ -80,7 +80,7 @@ async fn direct_pairs_per_second(jobs: usize) -> f64 {
             .unwrap();
         tx.commit().await.unwrap();
         let Some(lease) = lease else { break };
-        let r = lease.scene["realization"].as_u64().unwrap();
+        let r = lease.realization;
         let summary = common::summary(1, r, 100.0, 60.0, 0.25);
         let text = serde_json::to_string(&summary).unwrap();
         let mut tx = db.begin_write().await.unwrap();

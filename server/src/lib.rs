@@ -21,6 +21,7 @@ pub mod queue;
 pub mod routes;
 pub mod sampling;
 pub mod stats;
+pub mod writer;
 
 use std::collections::HashMap;
 use std::future::Future;
@@ -43,6 +44,8 @@ pub type CachedStats = (u64, Arc<routes::results::StatsResponse>);
 pub struct AppState {
     /// The database.
     pub db: Db,
+    /// Group commit of the queue's writes (claim, heartbeat, result, fail, reaper).
+    pub writer: writer::Writer,
     /// Queue timing.
     pub queue: queue::QueueConfig,
     /// Attempts given to new jobs.
@@ -86,9 +89,9 @@ impl AppState {
         if seen.is_empty() {
             return Ok(());
         }
-        let mut tx = self.db.begin_write().await?;
-        queue::record_workers(&mut tx, &seen).await?;
-        tx.commit().await
+        self.writer
+            .run(move |c| Box::pin(async move { queue::record_workers(c, &seen).await }))
+            .await
     }
 
     /// Record that a result of `sweep` was committed.
@@ -186,8 +189,11 @@ pub async fn serve(
             path: config.db.display().to_string(),
             source,
         })?;
+    let (writer_stop, writer_stopped) = tokio::sync::watch::channel(false);
+    let (writer, writer_task) = writer::Writer::start(db.writer.clone(), writer_stopped);
     let state = AppState {
         db: db.clone(),
+        writer,
         queue: config.queue(),
         max_attempts: config.max_attempts.max(1),
         metrics: Arc::new(metrics::Metrics::default()),
@@ -216,6 +222,9 @@ pub async fn serve(
         })
         .await;
     let _ = reaper.await;
+    // Every request is answered and the reaper has stopped: let the writer finish its queue.
+    let _ = writer_stop.send(true);
+    let _ = writer_task.await;
     db.close().await;
     tracing::info!("grainfrac-server stopped");
     result.map_err(StartError::Io)
@@ -251,9 +260,11 @@ async fn reaper(state: AppState, every: Duration, mut stop: tokio::sync::watch::
 
 /// One reaper pass at `now`.
 pub async fn reap_once(state: &AppState, now: i64) -> Result<queue::Reaped, sqlx::Error> {
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::reap(&mut tx, &state.queue, now).await?;
-    tx.commit().await?;
+    let cfg = state.queue;
+    let r = state
+        .writer
+        .run(move |c| Box::pin(async move { queue::reap(c, &cfg, now).await }))
+        .await?;
     state.metrics.lease_expired(r.requeued + r.failed);
     Ok(r)
 }

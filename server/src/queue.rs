@@ -45,8 +45,23 @@ pub struct Lease {
     pub lease_token: String,
     /// End of the lease, epoch ms.
     pub lease_expires_at: i64,
-    /// The complete scene, with `seed` and `realization` set.
-    pub scene: serde_json::Value,
+    /// The sweep's seed.
+    pub seed: u64,
+    /// The job's realization index.
+    pub realization: u64,
+    /// The point's scene as stored (JSON text, without this job's seed and realization):
+    /// [`Lease::scene`] completes it. Kept as text so the writer's transaction does not parse it.
+    pub point_scene: String,
+}
+
+impl Lease {
+    /// The complete scene of the job: the point's scene with `seed` and `realization` set.
+    pub fn scene(&self) -> Result<serde_json::Value, serde_json::Error> {
+        let mut scene: serde_json::Value = serde_json::from_str(&self.point_scene)?;
+        scene["seed"] = serde_json::Value::from(self.seed);
+        scene["realization"] = serde_json::Value::from(self.realization);
+        Ok(scene)
+    }
 }
 
 /// Why an operation on a lease was refused (nothing was changed).
@@ -81,7 +96,7 @@ pub async fn claim(
                 started_at = ?4, updated_at = ?4, progress = 0
          WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before <= ?4
                      ORDER BY priority DESC, id LIMIT 1)
-         RETURNING id, sweep_id, point_id, realization, attempt,
+         RETURNING id, sweep_id, realization, attempt,
                    (SELECT scene FROM points WHERE points.id = jobs.point_id) AS scene,
                    (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
@@ -91,25 +106,15 @@ pub async fn claim(
     .bind(now)
     .fetch_optional(&mut *conn)
     .await?;
-    let Some(row) = row else {
-        return Ok(None);
-    };
-    let job: i64 = row.get("id");
-    let point: i64 = row.get("point_id");
-    let realization: i64 = row.get("realization");
-    let scene_text: String = row.get("scene");
-    let seed: i64 = row.get("seed");
-    let mut scene: serde_json::Value = serde_json::from_str(&scene_text)
-        .map_err(|e| sqlx::Error::Decode(format!("point {point} scene: {e}").into()))?;
-    scene["seed"] = serde_json::Value::from(seed as u64);
-    scene["realization"] = serde_json::Value::from(realization);
-    Ok(Some(Lease {
-        job,
+    Ok(row.map(|row| Lease {
+        job: row.get("id"),
         sweep: row.get("sweep_id"),
         attempt: row.get::<i64, _>("attempt") as u32,
         lease_token: token.to_string(),
         lease_expires_at: expires,
-        scene,
+        seed: row.get::<i64, _>("seed") as u64,
+        realization: row.get::<i64, _>("realization") as u64,
+        point_scene: row.get("scene"),
     }))
 }
 
@@ -168,12 +173,15 @@ pub enum Completed {
     Stored(i64),
     /// This same lease had already stored its result (a retried post): nothing new.
     Repeat,
-    /// The summary's (seed, realization) are not the job's, which are given; the caller must
-    /// roll back.
+    /// The summary's (seed, realization) are not the job's, which are given; nothing was
+    /// changed.
     WrongJob(u64, u64),
 }
 
-/// Store the result of a valid lease and mark the job succeeded (two statements).
+/// Store the result of a valid lease and mark the job succeeded: three statements (the fenced
+/// UPDATE, the result row, the point's aggregates), or one UPDATE and one read when the post is
+/// refused, a repeat, or not this job's (then nothing is changed). The caller runs it in a
+/// transaction or savepoint, so an error part-way leaves nothing behind.
 pub async fn complete(
     conn: &mut SqliteConnection,
     job: i64,
@@ -183,35 +191,27 @@ pub async fn complete(
     curve: Option<&str>,
     now: i64,
 ) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    // Seeds above i64::MAX never match: sweeps refuse them.
+    let (seed, realization) = (summary.seed as i64, summary.realization as i64);
     let row = sqlx::query(
         "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, updated_at = ?1,
                 lease_expires_at = NULL
          WHERE id = ?2 AND state = 'running' AND lease_token = ?3 AND lease_expires_at > ?1
-         RETURNING sweep_id, point_id, realization, attempt, worker,
-                   (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
+               AND realization = ?4
+               AND (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) = ?5
+         RETURNING sweep_id, point_id, attempt, worker",
     )
     .bind(now)
     .bind(job)
     .bind(token)
+    .bind(realization)
+    .bind(seed)
     .fetch_optional(&mut *conn)
     .await?;
     let Some(row) = row else {
-        let held: Option<(String, Option<String>)> =
-            sqlx::query_as("SELECT state, lease_token FROM jobs WHERE id = ?1")
-                .bind(job)
-                .fetch_optional(&mut *conn)
-                .await?;
-        return Ok(match held {
-            Some((state, Some(t))) if state == "succeeded" && t == token => Ok(Completed::Repeat),
-            _ => Err(refusal(conn, job, token).await?),
-        });
+        return not_completed(conn, job, token, now).await;
     };
     let sweep: i64 = row.get("sweep_id");
-    let seed: i64 = row.get("seed");
-    let realization: i64 = row.get("realization");
-    if summary.seed != seed as u64 || summary.realization != realization as u64 {
-        return Ok(Ok(Completed::WrongJob(seed as u64, realization as u64)));
-    }
     let c = &summary.cracks;
     let query = sqlx::query(
         "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
@@ -255,6 +255,35 @@ pub async fn complete(
         .await?;
     add_to_point_stats(conn, sweep, row.get("point_id"), summary).await?;
     Ok(Ok(Completed::Stored(sweep)))
+}
+
+/// Why a result post changed nothing: a repeat of this lease's stored result, a summary of
+/// another realization, or a refusal. One read.
+async fn not_completed(
+    conn: &mut SqliteConnection,
+    job: i64,
+    token: &str,
+    now: i64,
+) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    let row: Option<(String, Option<String>, Option<i64>, i64, i64)> = sqlx::query_as(
+        "SELECT jobs.state, jobs.lease_token, jobs.lease_expires_at, jobs.realization, sweeps.seed
+         FROM jobs JOIN sweeps ON sweeps.id = jobs.sweep_id WHERE jobs.id = ?1",
+    )
+    .bind(job)
+    .fetch_optional(&mut *conn)
+    .await?;
+    let Some((state, held, expires, realization, seed)) = row else {
+        return Ok(Err(Refusal::NotFound));
+    };
+    let mine = held.as_deref() == Some(token);
+    Ok(match state.as_str() {
+        "succeeded" if mine => Ok(Completed::Repeat),
+        "running" if mine && expires.is_some_and(|e| e > now) => {
+            Ok(Completed::WrongJob(seed as u64, realization as u64))
+        }
+        "cancelled" if mine => Err(Refusal::Cancelled),
+        _ => Err(Refusal::LeaseLost),
+    })
 }
 
 /// Bind the nine crack counts, kind-major (intraphase, homophase, interphase) and mode-minor

@@ -258,7 +258,7 @@ async fn run(ops: Vec<Op>) -> Result<(), TestCaseError> {
                 );
                 if let Some(l) = got {
                     let i = ids.iter().position(|&id| id == l.job).unwrap();
-                    prop_assert_eq!(l.scene["realization"].as_u64(), Some(i as u64));
+                    prop_assert_eq!(l.scene().unwrap()["realization"].as_u64(), Some(i as u64));
                     leases.push((i, token));
                 }
             }

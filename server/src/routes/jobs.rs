@@ -15,6 +15,7 @@ use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::extract::ApiJson;
 use crate::queue::{self, Completed, Refusal};
+use sqlx::SqliteConnection;
 
 /// The worker routes.
 pub fn routes() -> Router<AppState> {
@@ -65,9 +66,11 @@ pub async fn claim(
     }
     let token = queue::new_token();
     let now = now_ms();
-    let mut tx = state.db.begin_write().await?;
-    let lease = queue::claim(&mut tx, &state.queue, &req.worker, &token, now).await?;
-    tx.commit().await?;
+    let (cfg, worker) = (state.queue, req.worker.clone());
+    let lease = state
+        .writer
+        .run(move |c| Box::pin(async move { queue::claim(c, &cfg, &worker, &token, now).await }))
+        .await?;
     state.worker_seen(&req.worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
@@ -80,6 +83,9 @@ pub async fn claim(
     span.record("job", lease.job);
     span.record("sweep", lease.sweep);
     tracing::debug!(attempt = lease.attempt, "leased");
+    let scene = lease
+        .scene()
+        .map_err(|e| AppError::Internal(format!("job {} scene: {e}", lease.job)))?;
     Ok(Json(ClaimResponse {
         job: lease.job,
         sweep: lease.sweep,
@@ -87,7 +93,7 @@ pub async fn claim(
         lease_token: lease.lease_token,
         lease_expires_at: rfc3339(lease.lease_expires_at),
         lease_s: lease_s(&state),
-        scene: lease.scene,
+        scene,
     })
     .into_response())
 }
@@ -114,17 +120,15 @@ pub async fn heartbeat(
             "must be a number in [0, 1]",
         ));
     }
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::heartbeat(
-        &mut tx,
-        &state.queue,
-        job,
-        &req.lease_token,
-        req.progress,
-        now_ms(),
-    )
-    .await?;
-    tx.commit().await?;
+    let (cfg, now) = (state.queue, now_ms());
+    let r = state
+        .writer
+        .run(move |c| {
+            Box::pin(async move {
+                queue::heartbeat(c, &cfg, job, &req.lease_token, req.progress, now).await
+            })
+        })
+        .await?;
     let expires = r.map_err(|e| refused(job, e))?;
     Ok(Json(HeartbeatResponse {
         lease_expires_at: rfc3339(expires),
@@ -165,39 +169,59 @@ pub async fn result(
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::complete(
-        &mut tx,
-        job,
-        &req.lease_token,
-        s,
-        &summary_json,
-        req.curve.as_deref(),
-        now,
-    )
-    .await?;
-    if let Ok(Completed::WrongJob(seed, realization)) = r {
-        tx.rollback().await?;
-        return Err(AppError::invalid(
-            "wrong_result",
-            "summary.realization",
-            format!(
-                "job {job} is seed {seed}, realization {realization}; the summary is seed {}, \
-                 realization {}",
-                s.seed, s.realization
-            ),
-        ));
-    }
-    tx.commit().await?;
+    let (r, req) = state
+        .writer
+        .run(move |c| {
+            Box::pin(async move {
+                let r = store_result(c, job, &req, &summary_json, now).await?;
+                Ok((r, req))
+            })
+        })
+        .await?;
     let stored = match r.map_err(|e| refused(job, e))? {
         Completed::Stored(sweep) => {
             state.bump_generation(sweep);
             state.metrics.result_stored(now);
             true
         }
-        Completed::Repeat | Completed::WrongJob(..) => false,
+        Completed::Repeat => false,
+        Completed::WrongJob(seed, realization) => {
+            let s = &req.summary;
+            return Err(AppError::invalid(
+                "wrong_result",
+                "summary.realization",
+                format!(
+                    "job {job} is seed {seed}, realization {realization}; the summary is seed \
+                     {}, realization {}",
+                    s.seed, s.realization
+                ),
+            ));
+        }
     };
     Ok(Json(ResultResponse { stored }))
+}
+
+/// Everything a validated result post writes, inside the writer's transaction (and savepoint):
+/// the job's state, the result row and the point's aggregates ([`queue::complete`]). Whatever
+/// else belongs to a stored result goes here too, after `complete` answered `Stored`, so it
+/// commits or vanishes with the result.
+async fn store_result(
+    conn: &mut SqliteConnection,
+    job: i64,
+    req: &ResultRequest,
+    summary_json: &str,
+    now: i64,
+) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    queue::complete(
+        conn,
+        job,
+        &req.lease_token,
+        &req.summary,
+        summary_json,
+        req.curve.as_deref(),
+        now,
+    )
+    .await
 }
 
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
@@ -213,17 +237,16 @@ pub async fn fail(
 ) -> AppResult<Json<FailResponse>> {
     tracing::Span::current().record("job", job);
     let message: String = req.message.chars().take(4000).collect();
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::fail(
-        &mut tx,
-        job,
-        &req.lease_token,
-        &message,
-        req.retryable,
-        now_ms(),
-    )
-    .await?;
-    tx.commit().await?;
+    let now = now_ms();
+    let (r, message) = state
+        .writer
+        .run(move |c| {
+            Box::pin(async move {
+                let r = queue::fail(c, job, &req.lease_token, &message, req.retryable, now).await?;
+                Ok((r, message))
+            })
+        })
+        .await?;
     let (job_state, attempt) = r.map_err(|e| refused(job, e))?;
     tracing::info!(state = job_state.as_str(), attempt, %message, "worker reported failure");
     Ok(Json(FailResponse {

@@ -90,8 +90,9 @@ impl AppState {
             return Ok(());
         }
         self.writer
-            .run(move |c| Box::pin(async move { queue::record_workers(c, &seen).await }))
+            .run(seen, |c, seen| Box::pin(queue::record_workers(c, seen)))
             .await
+            .map(|_| ())
     }
 
     /// Record that a result of `sweep` was committed.
@@ -261,9 +262,11 @@ async fn reaper(state: AppState, every: Duration, mut stop: tokio::sync::watch::
 /// One reaper pass at `now`.
 pub async fn reap_once(state: &AppState, now: i64) -> Result<queue::Reaped, sqlx::Error> {
     let cfg = state.queue;
-    let r = state
+    let (r, ()) = state
         .writer
-        .run(move |c| Box::pin(async move { queue::reap(c, &cfg, now).await }))
+        .run((), move |c, ()| {
+            Box::pin(async move { queue::reap(c, &cfg, now).await })
+        })
         .await?;
     state.metrics.lease_expired(r.requeued + r.failed);
     Ok(r)

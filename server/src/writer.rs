@@ -1,17 +1,23 @@
-//! Group commit: the queue's hot writes (claim, heartbeat, result, fail) go to one task that
-//! runs whatever has queued up, up to [`MAX_BATCH`] operations, inside one `BEGIN IMMEDIATE`
-//! transaction on the writer connection, commits once, and only then answers each caller.
+//! Group commit: the queue's hot writes (claim, heartbeat, result, fail, and the reaper's) go
+//! to one task that runs whatever has queued up, up to [`MAX_BATCH`] operations, inside one
+//! `BEGIN IMMEDIATE` transaction on the writer connection, commits once, and only then answers
+//! each caller. Refusals (stale token, cancelled sweep, wrong realization) are answers, not
+//! errors: those operations write nothing and the batch goes on.
 //!
-//! Each operation of a batch runs inside its own savepoint: one that fails (a database error)
-//! is rolled back to its savepoint and answered with its error, and the others of the batch
-//! commit as if it had never run. A batch of one needs no savepoint: its failure rolls the
-//! whole transaction back. If the commit itself fails, every operation of the batch is answered
-//! with an error and none of their changes exist, so a caller never hears "done" about a change
-//! that is not in the database (and in the WAL, which survives a kill -9 of this process).
+//! An operation that fails with a database error must not take the others with it, nor leave
+//! half its writes behind. Savepoints around every operation would cost two statements each, so
+//! the batch is optimistic instead: on an error the whole transaction is rolled back, the
+//! failing operation is answered with its error, and the rest of the batch runs again from the
+//! start in a fresh transaction. Operations are therefore `Fn`: they may run more than once,
+//! and only the run that committed is answered. Everything they need (`now`, tokens) is fixed
+//! before they are queued, so a rerun does what the first run did.
 //!
-//! Everything else that writes (sweep submission, cancel, the reaper, the worker registry)
-//! still takes the writer connection through [`crate::Db::begin_write`]; the single-connection
-//! pool serialises those transactions with the batches.
+//! If the commit itself fails, every operation of the batch gets an error and none of their
+//! changes exist: a caller never hears "done" about a change that is not in the WAL (which
+//! survives a kill -9 of this process).
+//!
+//! Sweep submission and cancel still take the writer connection through
+//! [`crate::Db::begin_write`]; the single-connection pool serialises them with the batches.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -25,65 +31,50 @@ pub const MAX_BATCH: usize = 256;
 /// Operations waiting for the writer task before callers wait to enqueue.
 const QUEUE_DEPTH: usize = 4 * MAX_BATCH;
 
-/// What an operation's closure returns: a future borrowing the transaction's connection.
+/// What an operation returns: a future borrowing the transaction's connection and the
+/// operation's data.
 pub type OpFuture<'c, T> = Pin<Box<dyn Future<Output = Result<T, sqlx::Error>> + Send + 'c>>;
+
+type RunFuture<'c> = Pin<Box<dyn Future<Output = Result<(), sqlx::Error>> + Send + 'c>>;
 
 /// One queued operation, type-erased for the channel.
 trait Pending: Send {
-    /// Run the statements inside the batch transaction; whether they succeeded.
-    fn run<'c>(
-        &'c mut self,
-        conn: &'c mut SqliteConnection,
-    ) -> Pin<Box<dyn Future<Output = bool> + Send + 'c>>;
-    /// Answer the caller once the batch is settled: `Ok` after the commit that holds this
-    /// operation's changes, the error otherwise.
-    fn answer(self: Box<Self>, batch: Result<(), &sqlx::Error>);
+    /// Run the statements inside the batch transaction, keeping the value for the answer.
+    fn run<'c>(&'c mut self, conn: &'c mut SqliteConnection) -> RunFuture<'c>;
+    /// Answer the caller: the kept value once the batch committed, or `err`.
+    fn answer(self: Box<Self>, err: Option<sqlx::Error>);
 }
 
-struct Op<F, T> {
-    f: Option<F>,
-    out: Option<Result<T, sqlx::Error>>,
-    reply: oneshot::Sender<Result<T, sqlx::Error>>,
+struct Op<D, F, T> {
+    data: D,
+    f: F,
+    out: Option<T>,
+    reply: oneshot::Sender<Result<(T, D), sqlx::Error>>,
 }
 
-impl<F, T> Pending for Op<F, T>
+impl<D, F, T> Pending for Op<D, F, T>
 where
-    F: for<'c> FnOnce(&'c mut SqliteConnection) -> OpFuture<'c, T> + Send,
+    D: Send + Sync,
+    F: for<'c> Fn(&'c mut SqliteConnection, &'c D) -> OpFuture<'c, T> + Send,
     T: Send,
 {
-    fn run<'c>(
-        &'c mut self,
-        conn: &'c mut SqliteConnection,
-    ) -> Pin<Box<dyn Future<Output = bool> + Send + 'c>> {
+    fn run<'c>(&'c mut self, conn: &'c mut SqliteConnection) -> RunFuture<'c> {
         Box::pin(async move {
-            let Some(f) = self.f.take() else {
-                return false;
-            };
-            let out = f(conn).await;
-            let ok = out.is_ok();
-            self.out = Some(out);
-            ok
+            self.out = None;
+            self.out = Some((self.f)(conn, &self.data).await?);
+            Ok(())
         })
     }
 
-    fn answer(self: Box<Self>, batch: Result<(), &sqlx::Error>) {
-        let out = match (batch, self.out) {
-            // Its own error stands even when the rest of the batch committed.
-            (_, Some(Err(e))) => Err(e),
-            (Ok(()), Some(Ok(v))) => Ok(v),
-            (Err(e), Some(Ok(_))) => Err(batch_failed(e)),
-            (Err(e), None) => Err(batch_failed(e)),
-            (Ok(()), None) => Err(sqlx::Error::Protocol("operation was not run".into())),
+    fn answer(self: Box<Self>, err: Option<sqlx::Error>) {
+        let out = match (err, self.out) {
+            (None, Some(v)) => Ok((v, self.data)),
+            (Some(e), _) => Err(e),
+            (None, None) => Err(sqlx::Error::Protocol("write operation was not run".into())),
         };
         // The caller may have gone away (client disconnected): nothing to tell it.
         let _ = self.reply.send(out);
     }
-}
-
-fn batch_failed(e: &sqlx::Error) -> sqlx::Error {
-    sqlx::Error::Protocol(format!(
-        "group commit failed, nothing of it was stored: {e}"
-    ))
 }
 
 /// The handle handlers use to submit writes; cheap to clone.
@@ -94,7 +85,7 @@ pub struct Writer {
 
 impl Writer {
     /// Start the writer task on `pool` (the single writer connection). It runs until `stop`
-    /// turns true, then finishes what was queued and exits.
+    /// turns true (or its sender is dropped), then finishes what was queued and exits.
     pub fn start(
         pool: SqlitePool,
         stop: watch::Receiver<bool>,
@@ -103,27 +94,41 @@ impl Writer {
         (Writer { tx }, tokio::spawn(run(pool, rx, stop)))
     }
 
-    /// Run `f` inside the next batch transaction; its value once that transaction committed.
-    /// `f` sees the connection inside a transaction (and a savepoint): it must not commit or
-    /// roll back itself. An `Err` from `f` undoes what `f` wrote and nothing else.
-    pub async fn run<F, T>(&self, f: F) -> Result<T, sqlx::Error>
+    /// Run `f` on `data` inside the next batch transaction; its value and `data` back once
+    /// that transaction committed. `f` must not commit or roll back, and may run more than
+    /// once (only the committed run counts). An `Err` from `f` undoes what it wrote and is
+    /// this call's answer; the rest of the batch is unaffected.
+    pub async fn run<D, F, T>(&self, data: D, f: F) -> Result<(T, D), sqlx::Error>
     where
-        F: for<'c> FnOnce(&'c mut SqliteConnection) -> OpFuture<'c, T> + Send + 'static,
+        D: Send + Sync + 'static,
+        F: for<'c> Fn(&'c mut SqliteConnection, &'c D) -> OpFuture<'c, T> + Send + 'static,
         T: Send + 'static,
     {
-        let (reply, answer) = oneshot::channel();
-        let op: Box<dyn Pending> = Box::new(Op {
-            f: Some(f),
-            out: None,
-            reply,
-        });
-        self.tx.send(op).await.map_err(|_| stopped())?;
-        answer.await.map_err(|_| stopped())?
+        let (op, answer) = pending(data, f);
+        self.tx
+            .send(op)
+            .await
+            .map_err(|_| sqlx::Error::PoolClosed)?;
+        answer.await.map_err(|_| sqlx::Error::PoolClosed)?
     }
 }
 
-fn stopped() -> sqlx::Error {
-    sqlx::Error::PoolClosed
+type Answer<T, D> = oneshot::Receiver<Result<(T, D), sqlx::Error>>;
+
+fn pending<D, F, T>(data: D, f: F) -> (Box<dyn Pending>, Answer<T, D>)
+where
+    D: Send + Sync + 'static,
+    F: for<'c> Fn(&'c mut SqliteConnection, &'c D) -> OpFuture<'c, T> + Send + 'static,
+    T: Send + 'static,
+{
+    let (reply, answer) = oneshot::channel();
+    let op = Box::new(Op {
+        data,
+        f,
+        out: None,
+        reply,
+    });
+    (op, answer)
 }
 
 async fn run(
@@ -145,35 +150,155 @@ async fn run(
         if n == 0 {
             return;
         }
-        let settled = run_batch(&pool, &mut batch).await;
-        if let Err(e) = &settled {
+        settle(&pool, &mut batch).await;
+    }
+}
+
+/// Run `batch`, commit it and answer every operation in it.
+async fn settle(pool: &SqlitePool, batch: &mut Vec<Box<dyn Pending>>) {
+    match run_batch(pool, batch).await {
+        Ok(()) => batch.drain(..).for_each(|op| op.answer(None)),
+        Err(e) => {
             tracing::error!(error = %e, ops = batch.len(), "write batch failed");
-        }
-        for op in batch.drain(..) {
-            op.answer(settled.as_ref().map(|_| ()));
+            let msg = format!("write batch failed, nothing of it was stored: {e}");
+            for op in batch.drain(..) {
+                op.answer(Some(sqlx::Error::Protocol(msg.clone())));
+            }
         }
     }
 }
 
-/// Run a batch in one transaction and commit it.
-async fn run_batch(pool: &SqlitePool, batch: &mut [Box<dyn Pending>]) -> Result<(), sqlx::Error> {
-    let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
-    if let [op] = batch {
-        if !op.run(&mut tx).await {
-            // Its own error goes to the caller; the rollback undoes its partial writes.
-            tx.rollback().await?;
-            return Ok(());
+/// Run `batch` in one transaction and commit it. An operation that fails is answered with
+/// its error and removed, and the others run again in a fresh transaction. `Err` is a failure
+/// of the batch as a whole (begin, rollback or commit); then nothing of it was stored.
+async fn run_batch(
+    pool: &SqlitePool,
+    batch: &mut Vec<Box<dyn Pending>>,
+) -> Result<(), sqlx::Error> {
+    while !batch.is_empty() {
+        let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
+        let mut failed = None;
+        for (i, op) in batch.iter_mut().enumerate() {
+            if let Err(e) = op.run(&mut tx).await {
+                failed = Some((i, e));
+                break;
+            }
         }
-        return tx.commit().await;
+        let Some((i, e)) = failed else {
+            return tx.commit().await;
+        };
+        tx.rollback().await?;
+        tracing::warn!(error = %e, "write failed; rerunning the rest of its batch");
+        batch.remove(i).answer(Some(e));
     }
-    for op in batch.iter_mut() {
-        sqlx::query("SAVEPOINT op").execute(&mut *tx).await?;
-        if op.run(&mut tx).await {
-            sqlx::query("RELEASE op").execute(&mut *tx).await?;
-        } else {
-            sqlx::query("ROLLBACK TO op").execute(&mut *tx).await?;
-            sqlx::query("RELEASE op").execute(&mut *tx).await?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use super::*;
+
+    async fn insert(c: &mut SqliteConnection, x: i64) -> Result<(), sqlx::Error> {
+        sqlx::query("INSERT INTO t (x) VALUES (?1)")
+            .bind(x)
+            .execute(c)
+            .await
+            .map(|_| ())
+    }
+
+    /// One operation of a batch fails half-way: its first write is undone, it alone gets the
+    /// error, and the others commit (having run again) and are answered once.
+    #[tokio::test]
+    async fn a_failing_operation_neither_poisons_its_batch_nor_leaves_writes() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = crate::Db::open(&dir.path().join("w.sqlite"), 1)
+            .await
+            .unwrap();
+        sqlx::query("CREATE TABLE t (x INTEGER NOT NULL UNIQUE)")
+            .execute(&db.writer)
+            .await
+            .unwrap();
+        let runs = Arc::new(AtomicUsize::new(0));
+        let (a, a_answer) = pending(runs.clone(), |c, runs| {
+            Box::pin(async move {
+                runs.fetch_add(1, Ordering::Relaxed);
+                insert(c, 1).await?;
+                Ok("a")
+            })
+        });
+        // Writes 2, then violates the UNIQUE constraint on 1.
+        let (b, b_answer) = pending((), |c, ()| {
+            Box::pin(async move {
+                insert(c, 2).await?;
+                insert(c, 1).await?;
+                Ok("b")
+            })
+        });
+        let (c, c_answer) = pending((), |c, ()| {
+            Box::pin(async move { insert(c, 3).await.map(|_| "c") })
+        });
+        let mut batch = vec![a, b, c];
+        settle(&db.writer, &mut batch).await;
+        assert!(batch.is_empty());
+        assert_eq!(a_answer.await.unwrap().unwrap().0, "a");
+        assert!(matches!(
+            b_answer.await.unwrap(),
+            Err(sqlx::Error::Database(_))
+        ));
+        assert_eq!(c_answer.await.unwrap().unwrap().0, "c");
+        assert_eq!(
+            runs.load(Ordering::Relaxed),
+            2,
+            "a ran again after b's rollback"
+        );
+        let xs: Vec<i64> = sqlx::query_scalar("SELECT x FROM t ORDER BY x")
+            .fetch_all(&db.reader)
+            .await
+            .unwrap();
+        assert_eq!(xs, [1, 3], "b's first write was undone");
+        db.close().await;
+    }
+
+    /// Operations submitted together through the task are answered after their commit, and
+    /// the task drains its queue when told to stop.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn concurrent_operations_commit_and_the_task_drains_on_stop() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = crate::Db::open(&dir.path().join("w.sqlite"), 1)
+            .await
+            .unwrap();
+        sqlx::query("CREATE TABLE t (x INTEGER NOT NULL UNIQUE)")
+            .execute(&db.writer)
+            .await
+            .unwrap();
+        let (stop_tx, stop_rx) = watch::channel(false);
+        let (writer, task) = Writer::start(db.writer.clone(), stop_rx);
+        let mut calls = Vec::new();
+        for x in 0..500 {
+            let (w, reader) = (writer.clone(), db.reader.clone());
+            calls.push(tokio::spawn(async move {
+                w.run(x, |c, x| Box::pin(insert(c, *x))).await.unwrap();
+                // Committed before the answer: a reader sees it.
+                let n: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM t WHERE x = ?1")
+                    .bind(x)
+                    .fetch_one(&reader)
+                    .await
+                    .unwrap();
+                assert_eq!(n, 1);
+            }));
         }
+        for c in calls {
+            c.await.unwrap();
+        }
+        stop_tx.send(true).unwrap();
+        task.await.unwrap();
+        assert!(matches!(
+            writer.run((), |c, ()| Box::pin(insert(c, -1))).await,
+            Err(sqlx::Error::PoolClosed)
+        ));
+        db.close().await;
     }
-    tx.commit().await
 }

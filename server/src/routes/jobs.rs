@@ -66,12 +66,14 @@ pub async fn claim(
     }
     let token = queue::new_token();
     let now = now_ms();
-    let (cfg, worker) = (state.queue, req.worker.clone());
-    let lease = state
+    let cfg = state.queue;
+    let (lease, (worker, _)) = state
         .writer
-        .run(move |c| Box::pin(async move { queue::claim(c, &cfg, &worker, &token, now).await }))
+        .run((req.worker, token), move |c, (worker, token)| {
+            Box::pin(async move { queue::claim(c, &cfg, worker, token, now).await })
+        })
         .await?;
-    state.worker_seen(&req.worker, now, lease.is_some());
+    state.worker_seen(&worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
     };
@@ -121,9 +123,9 @@ pub async fn heartbeat(
         ));
     }
     let (cfg, now) = (state.queue, now_ms());
-    let r = state
+    let (r, _) = state
         .writer
-        .run(move |c| {
+        .run(req, move |c, req| {
             Box::pin(async move {
                 queue::heartbeat(c, &cfg, job, &req.lease_token, req.progress, now).await
             })
@@ -169,13 +171,10 @@ pub async fn result(
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
-    let (r, req) = state
+    let (r, (req, _)) = state
         .writer
-        .run(move |c| {
-            Box::pin(async move {
-                let r = store_result(c, job, &req, &summary_json, now).await?;
-                Ok((r, req))
-            })
+        .run((req, summary_json), move |c, (req, summary_json)| {
+            Box::pin(store_result(c, job, req, summary_json, now))
         })
         .await?;
     let stored = match r.map_err(|e| refused(job, e))? {
@@ -201,7 +200,7 @@ pub async fn result(
     Ok(Json(ResultResponse { stored }))
 }
 
-/// Everything a validated result post writes, inside the writer's transaction (and savepoint):
+/// Everything a validated result post writes, inside the writer's batch transaction:
 /// the job's state, the result row and the point's aggregates ([`queue::complete`]). Whatever
 /// else belongs to a stored result goes here too, after `complete` answered `Stored`, so it
 /// commits or vanishes with the result.
@@ -238,13 +237,17 @@ pub async fn fail(
     tracing::Span::current().record("job", job);
     let message: String = req.message.chars().take(4000).collect();
     let now = now_ms();
-    let (r, message) = state
+    let (r, (_, message)) = state
         .writer
-        .run(move |c| {
-            Box::pin(async move {
-                let r = queue::fail(c, job, &req.lease_token, &message, req.retryable, now).await?;
-                Ok((r, message))
-            })
+        .run((req, message), move |c, (req, message)| {
+            Box::pin(queue::fail(
+                c,
+                job,
+                &req.lease_token,
+                message,
+                req.retryable,
+                now,
+            ))
         })
         .await?;
     let (job_state, attempt) = r.map_err(|e| refused(job, e))?;

@@ -8,6 +8,7 @@ pub const SUMMARY_VERSION: u32 = 1;
 
 /// Broken-joint counts of one boundary kind, by failure mode (PHYSICS.md §4).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModeCounts {
     /// Opening only: slip never passed its peak.
@@ -27,6 +28,7 @@ impl ModeCounts {
 
 /// Broken-joint counts by boundary kind and mode.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CrackCounts {
     /// Inside grains.
@@ -49,6 +51,7 @@ impl CrackCounts {
 
 /// The energy budget, J (per metre of thickness), each term accumulated directly.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct EnergyBudget {
     /// Work done by platens, confinement and body forces.
@@ -71,6 +74,7 @@ pub struct EnergyBudget {
 
 /// `summary.json` (SPEC.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Summary {
     /// Always [`SUMMARY_VERSION`].
     pub version: u32,

@@ -9,6 +9,7 @@ use crate::summary::Summary;
 
 /// The lifecycle state of one job (one realization of one sweep point).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum JobState {
     /// Waiting for a worker (possibly held back by a retry backoff).
@@ -52,6 +53,7 @@ impl JobState {
 
 /// `POST /api/v1/jobs/claim` request.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ClaimRequest {
     /// A name for the worker (host and slot), shown in results and logs.
@@ -60,6 +62,7 @@ pub struct ClaimRequest {
 
 /// `POST /api/v1/jobs/claim` 200 response: a lease on one job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ClaimResponse {
     /// Job id.
     pub job: i64,
@@ -79,6 +82,7 @@ pub struct ClaimResponse {
 
 /// `POST /api/v1/jobs/{job}/heartbeat` request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct HeartbeatRequest {
     /// The token from the claim.
@@ -90,6 +94,7 @@ pub struct HeartbeatRequest {
 
 /// `POST /api/v1/jobs/{job}/heartbeat` 200 response.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct HeartbeatResponse {
     /// The new end of the lease (RFC 3339, UTC).
     pub lease_expires_at: String,
@@ -99,6 +104,7 @@ pub struct HeartbeatResponse {
 
 /// `POST /api/v1/jobs/{job}/result` request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ResultRequest {
     /// The token from the claim.
@@ -112,6 +118,7 @@ pub struct ResultRequest {
 
 /// `POST /api/v1/jobs/{job}/result` 200 response.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ResultResponse {
     /// False when this exact lease had already stored its result (a retried post).
     pub stored: bool,
@@ -119,6 +126,7 @@ pub struct ResultResponse {
 
 /// `POST /api/v1/jobs/{job}/fail` request.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FailRequest {
     /// The token from the claim.
@@ -131,6 +139,7 @@ pub struct FailRequest {
 
 /// `POST /api/v1/jobs/{job}/fail` 200 response.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct FailResponse {
     /// `queued` (will be retried) or `failed`.
     pub state: JobState,
@@ -140,6 +149,7 @@ pub struct FailResponse {
 
 /// The body of every 4xx/5xx response: `{"error": {...}}`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ErrorBody {
     /// The error.
     pub error: ErrorDetail,
@@ -147,6 +157,7 @@ pub struct ErrorBody {
 
 /// One error: a stable code, a message for people, and the offending field when there is one.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ErrorDetail {
     /// Stable machine-readable code (`lease_lost`, `sweep_cancelled`, `invalid_scene`, ...).
     pub code: String,
@@ -159,6 +170,7 @@ pub struct ErrorDetail {
 
 /// How a range axis places its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum Sampling {
     /// `samples` evenly spaced values from min to max inclusive; crossed with the other axes.
@@ -173,6 +185,7 @@ pub enum Sampling {
 
 /// One sweep axis: either explicit `values`, or `min`, `max`, `samples` and `sampling`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Axis {
     /// Dotted path into the scene (`boundaries.interphase.tensile_strength_mpa`,
@@ -197,6 +210,7 @@ pub struct Axis {
 
 /// `POST /api/v1/sweeps` request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
     /// A name for people.
@@ -217,6 +231,7 @@ pub struct SweepRequest {
 
 /// `POST /api/v1/sweeps` 201 response.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepCreated {
     /// Sweep id.
     pub id: i64,
@@ -228,6 +243,7 @@ pub struct SweepCreated {
 
 /// Jobs of a sweep by state.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct StateCounts {
     /// Waiting for a worker.
     pub queued: u64,
@@ -243,6 +259,7 @@ pub struct StateCounts {
 
 /// `GET /api/v1/sweeps/{id}` response (and each element of `GET /api/v1/sweeps`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepStatus {
     /// Sweep id.
     pub id: i64,

@@ -379,3 +379,107 @@ async fn operations_endpoints_answer() {
     assert!(page.contains("/dashboard/app.js"), "{page}");
     s.stop().await;
 }
+
+/// Every request and response body of the worker and sweep endpoints has a schema in the
+/// OpenAPI document, and the operations point at them.
+#[tokio::test]
+async fn openapi_document_has_schemas_for_every_wire_body() {
+    let s = TestServer::start(|_| {}).await;
+    let doc = s.get_json("/openapi.json").await;
+    let schemas = &doc["components"]["schemas"];
+    for name in [
+        "ClaimRequest",
+        "ClaimResponse",
+        "HeartbeatRequest",
+        "HeartbeatResponse",
+        "ResultRequest",
+        "ResultResponse",
+        "FailRequest",
+        "FailResponse",
+        "SweepRequest",
+        "SweepCreated",
+        "SweepStatus",
+        "StateCounts",
+        "Axis",
+        "ErrorBody",
+        "ErrorDetail",
+        "Summary",
+        "CrackCounts",
+    ] {
+        assert!(schemas[name].is_object(), "no schema {name}");
+    }
+    // Fields are described, required ones listed.
+    let claim = &schemas["ClaimResponse"];
+    assert_eq!(
+        claim["properties"]["lease_token"]["type"], "string",
+        "{claim}"
+    );
+    let required: Vec<&str> = claim["required"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(required.contains(&"lease_token") && required.contains(&"scene"));
+    assert_eq!(
+        schemas["ResultRequest"]["properties"]["summary"]["$ref"],
+        "#/components/schemas/Summary"
+    );
+
+    let paths = &doc["paths"];
+    let op = |path: &str, method: &str| paths[path][method].clone();
+    let body_ref = |path: &str, method: &str| {
+        op(path, method)["requestBody"]["content"]["application/json"]["schema"]["$ref"].clone()
+    };
+    let answer_ref = |path: &str, method: &str, status: &str| {
+        let content = &op(path, method)["responses"][status]["content"]["application/json"];
+        content["schema"]["$ref"].clone()
+    };
+    let r = |name: &str| json!(format!("#/components/schemas/{name}"));
+    for (path, request, response) in [
+        ("/api/v1/jobs/claim", "ClaimRequest", "ClaimResponse"),
+        (
+            "/api/v1/jobs/{job}/heartbeat",
+            "HeartbeatRequest",
+            "HeartbeatResponse",
+        ),
+        (
+            "/api/v1/jobs/{job}/result",
+            "ResultRequest",
+            "ResultResponse",
+        ),
+        ("/api/v1/jobs/{job}/fail", "FailRequest", "FailResponse"),
+    ] {
+        assert_eq!(body_ref(path, "post"), r(request), "{path} request");
+        assert_eq!(answer_ref(path, "post", "200"), r(response), "{path} 200");
+        let conflict = answer_ref(path, "post", "409");
+        assert!(
+            conflict == r("ErrorBody") || path.ends_with("/claim"),
+            "{path} 409"
+        );
+    }
+    assert_eq!(body_ref("/api/v1/sweeps", "post"), r("SweepRequest"));
+    assert_eq!(
+        answer_ref("/api/v1/sweeps", "post", "201"),
+        r("SweepCreated")
+    );
+    assert_eq!(answer_ref("/api/v1/sweeps", "post", "422"), r("ErrorBody"));
+    assert_eq!(
+        op("/api/v1/sweeps", "get")["responses"]["200"]["content"]["application/json"]["schema"]["items"]
+            ["$ref"],
+        r("SweepStatus")
+    );
+    assert_eq!(
+        answer_ref("/api/v1/sweeps/{id}", "get", "200"),
+        r("SweepStatus")
+    );
+    assert_eq!(
+        answer_ref("/api/v1/sweeps/{id}/cancel", "post", "200"),
+        r("SweepStatus")
+    );
+    assert_eq!(
+        answer_ref("/api/v1/jobs/{job}/result", "post", "409"),
+        r("ErrorBody")
+    );
+    s.stop().await;
+}

@@ -6,8 +6,8 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use axum::{Json, Router};
 use grainfrac_core::wire::{
-    ClaimRequest, ClaimResponse, FailRequest, FailResponse, HeartbeatRequest, HeartbeatResponse,
-    ResultRequest, ResultResponse,
+    ClaimRequest, ClaimResponse, ErrorBody, FailRequest, FailResponse, HeartbeatRequest,
+    HeartbeatResponse, ResultRequest, ResultResponse,
 };
 
 use crate::AppState;
@@ -49,9 +49,10 @@ fn lease_s(state: &AppState) -> f64 {
 
 /// Lease the next job, or 204 when there is nothing to do.
 #[utoipa::path(post, path = "/api/v1/jobs/claim", tag = "workers",
-    request_body(content = serde_json::Value, description = "ClaimRequest {worker}"),
-    responses((status = 200, description = "ClaimResponse: a lease"), (status = 204, description = "nothing to do"),
-              (status = 401, description = "missing or wrong worker token")))]
+    request_body = ClaimRequest,
+    responses((status = 200, description = "a lease", body = ClaimResponse), (status = 204, description = "nothing to do"),
+              (status = 401, description = "missing or wrong worker token", body = ErrorBody),
+              (status = 422, description = "invalid worker name", body = ErrorBody)))]
 #[tracing::instrument(name = "claim", skip_all, fields(worker = %req.worker, job, sweep))]
 pub async fn claim(
     State(state): State<AppState>,
@@ -103,9 +104,10 @@ pub async fn claim(
 /// Extend a lease; 409 when it is lost or the sweep was cancelled.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/heartbeat", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "HeartbeatRequest {lease_token, progress}"),
-    responses((status = 200, description = "HeartbeatResponse"), (status = 409, description = "lease lost or sweep cancelled"),
-              (status = 404, description = "no such job")))]
+    request_body = HeartbeatRequest,
+    responses((status = 200, description = "the lease, extended", body = HeartbeatResponse),
+              (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
+              (status = 404, description = "no such job", body = ErrorBody)))]
 #[tracing::instrument(name = "heartbeat", skip_all, fields(job))]
 pub async fn heartbeat(
     State(state): State<AppState>,
@@ -142,9 +144,10 @@ pub async fn heartbeat(
 /// 409 and changes nothing.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/result", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "ResultRequest {lease_token, summary, curve}"),
-    responses((status = 200, description = "ResultResponse {stored}"), (status = 409, description = "lease lost or sweep cancelled"),
-              (status = 422, description = "summary does not belong to this job")))]
+    request_body = ResultRequest,
+    responses((status = 200, description = "stored, or a repeat of this lease's stored result", body = ResultResponse),
+              (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
+              (status = 422, description = "summary does not belong to this job, or a field is invalid", body = ErrorBody)))]
 #[tracing::instrument(name = "result", skip_all, fields(job))]
 pub async fn result(
     State(state): State<AppState>,
@@ -226,8 +229,9 @@ async fn store_result(
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "FailRequest {lease_token, message, retryable}"),
-    responses((status = 200, description = "FailResponse {state, attempt}"), (status = 409, description = "lease lost")))]
+    request_body = FailRequest,
+    responses((status = 200, description = "the job's new state", body = FailResponse),
+              (status = 409, description = "lease lost", body = ErrorBody)))]
 #[tracing::instrument(name = "fail", skip_all, fields(job))]
 pub async fn fail(
     State(state): State<AppState>,

@@ -9,6 +9,7 @@ use axum::http::header::CONTENT_TYPE;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
+use grainfrac_core::wire;
 use utoipa::OpenApi;
 
 use crate::AppState;
@@ -31,7 +32,7 @@ pub fn api_routes() -> Router<AppState> {
 #[derive(OpenApi)]
 #[openapi(
     info(title = "grainfrac sweep server", description = "Sweeps, job queue and statistics of grainfrac. \
-        Request bodies are the serde types of grainfrac_core::wire (named in each description)."),
+        Request and response bodies are the serde types of grainfrac_core::wire."),
     paths(
         crate::routes::sweeps::submit, crate::routes::sweeps::list, crate::routes::sweeps::status,
         crate::routes::sweeps::cancel, crate::routes::sweeps::jobs,
@@ -41,7 +42,15 @@ pub fn api_routes() -> Router<AppState> {
         crate::routes::jobs::fail,
         healthz, metrics,
     ),
-    components(schemas(crate::routes::results::StatsResponse, crate::routes::results::ResultRow)),
+    components(schemas(
+        crate::routes::results::StatsResponse, crate::routes::results::ResultRow,
+        wire::ClaimRequest, wire::ClaimResponse, wire::HeartbeatRequest, wire::HeartbeatResponse,
+        wire::ResultRequest, wire::ResultResponse, wire::FailRequest, wire::FailResponse,
+        wire::SweepRequest, wire::SweepCreated, wire::SweepStatus, wire::StateCounts, wire::Axis,
+        wire::Sampling, wire::JobState, wire::ErrorBody, wire::ErrorDetail,
+        grainfrac_core::summary::Summary, grainfrac_core::summary::CrackCounts,
+        grainfrac_core::summary::ModeCounts, grainfrac_core::summary::EnergyBudget,
+    )),
     modifiers(&BearerAuth),
 )]
 pub struct ApiDoc;

@@ -5,7 +5,9 @@ use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use grainfrac_core::wire::{JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus};
+use grainfrac_core::wire::{
+    ErrorBody, JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus,
+};
 use sqlx::SqlitePool;
 
 use crate::AppState;
@@ -122,10 +124,11 @@ pub async fn jobs(
 /// Submit a sweep: validate the base scene and every point, then write the sweep, its points
 /// and all its jobs in one transaction.
 #[utoipa::path(post, path = "/api/v1/sweeps", tag = "sweeps",
-    request_body(content = serde_json::Value, description = "SweepRequest {name, scene, axes, realizations, seed, priority?}"),
-    responses((status = 201, description = "SweepCreated {id, points, jobs}"),
-              (status = 422, description = "invalid scene, unknown axis path or rejected value, naming the field"),
-              (status = 400, description = "malformed JSON"), (status = 413, description = "body too large")))]
+    request_body = SweepRequest,
+    responses((status = 201, description = "the sweep and its jobs are queued", body = SweepCreated),
+              (status = 422, description = "invalid scene, unknown axis path or rejected value, naming the field", body = ErrorBody),
+              (status = 400, description = "malformed JSON", body = ErrorBody),
+              (status = 413, description = "body too large", body = ErrorBody)))]
 #[tracing::instrument(name = "submit_sweep", skip_all, fields(sweep, name = %req.name))]
 pub async fn submit(
     State(state): State<AppState>,
@@ -359,7 +362,7 @@ pub async fn load_status(
 
 /// All sweeps, newest first.
 #[utoipa::path(get, path = "/api/v1/sweeps", tag = "sweeps",
-    responses((status = 200, description = "[SweepStatus]")))]
+    responses((status = 200, description = "every sweep, newest first", body = [SweepStatus])))]
 pub async fn list(State(state): State<AppState>) -> AppResult<Json<Vec<SweepStatus>>> {
     let ids: Vec<(i64,)> = sqlx::query_as("SELECT id FROM sweeps ORDER BY id DESC")
         .fetch_all(&state.db.reader)
@@ -377,7 +380,7 @@ pub async fn list(State(state): State<AppState>) -> AppResult<Json<Vec<SweepStat
 /// One sweep's progress.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}", tag = "sweeps",
     params(("id" = i64, Path, description = "sweep id")),
-    responses((status = 200, description = "SweepStatus"), (status = 404, description = "no such sweep")))]
+    responses((status = 200, body = SweepStatus), (status = 404, description = "no such sweep", body = ErrorBody)))]
 #[tracing::instrument(name = "sweep_status", skip(state))]
 pub async fn status(
     State(state): State<AppState>,
@@ -392,7 +395,8 @@ pub async fn status(
 /// Cancel a sweep: queued jobs are cancelled now, running ones at their next heartbeat.
 #[utoipa::path(post, path = "/api/v1/sweeps/{id}/cancel", tag = "sweeps",
     params(("id" = i64, Path, description = "sweep id")),
-    responses((status = 200, description = "SweepStatus after the cancel"), (status = 404, description = "no such sweep")))]
+    responses((status = 200, description = "the sweep after the cancel", body = SweepStatus),
+              (status = 404, description = "no such sweep", body = ErrorBody)))]
 #[tracing::instrument(name = "cancel_sweep", skip(state))]
 pub async fn cancel(
     State(state): State<AppState>,

@@ -26,8 +26,53 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// CPU seconds this process has used: (all threads, SQLite connection threads). Linux
+/// `/proc`; `None` elsewhere. Ticks are USER_HZ (100 per second).
+fn cpu_seconds() -> Option<(f64, f64)> {
+    // Fields after the parenthesised thread name: state is the 1st, utime the 12th, stime the 13th.
+    fn times(stat: &str) -> Option<(String, f64)> {
+        let (head, rest) = stat.rsplit_once(')')?;
+        let name = head.split_once('(')?.1.to_string();
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+        Some((name, ticks / 100.0))
+    }
+    let total = times(&std::fs::read_to_string("/proc/self/stat").ok()?)?.1;
+    let mut sqlite = 0.0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("stat")).ok()?;
+        if let Some((name, t)) = times(&stat)
+            && name.starts_with("sqlx-sqlite")
+        {
+            sqlite += t;
+        }
+    }
+    Some((total, sqlite))
+}
+
+/// One HTTP run: pairs per second, and where the CPU went.
+struct Run {
+    rate: f64,
+    /// CPU µs per pair, whole process (server, clients, SQLite).
+    cpu_us: f64,
+    /// Of which in the SQLite connection threads.
+    sqlite_us: f64,
+    /// Cores busy on average (CPU seconds / wall seconds).
+    cores: f64,
+    /// Mean operations per write transaction.
+    batch: f64,
+}
+
+/// The value of a counter in Prometheus text.
+fn counter(metrics: &str, name: &str) -> f64 {
+    metrics
+        .lines()
+        .find_map(|l| l.strip_prefix(name)?.trim().parse().ok())
+        .unwrap_or(0.0)
+}
+
 /// Pairs per second for `clients` concurrent claim → result loops over `jobs` jobs.
-async fn pairs_per_second(clients: usize, jobs: usize) -> f64 {
+async fn pairs_per_second(clients: usize, jobs: usize) -> Run {
     let s = Arc::new(TestServer::start(|_| {}).await);
     let points = 100;
     let values: Vec<f64> = (0..points).map(|i| 2.0 + i as f64 * 0.05).collect();
@@ -36,6 +81,16 @@ async fn pairs_per_second(clients: usize, jobs: usize) -> f64 {
         "axes": [{"path": "boundaries.interphase.tensile_strength_mpa", "values": values}]
     }))
     .await;
+    let metrics = |s: Arc<TestServer>| async move {
+        let m = s.http.get(s.url("/metrics")).send().await.unwrap();
+        let m = m.text().await.unwrap();
+        (
+            counter(&m, "grainfrac_write_batches_total"),
+            counter(&m, "grainfrac_write_ops_total"),
+        )
+    };
+    let (batches0, ops0) = metrics(s.clone()).await;
+    let cpu0 = cpu_seconds();
     let t0 = Instant::now();
     let mut tasks = Vec::new();
     for c in 0..clients {
@@ -56,9 +111,52 @@ async fn pairs_per_second(clients: usize, jobs: usize) -> f64 {
         done += t.await.unwrap();
     }
     let secs = t0.elapsed().as_secs_f64();
+    let cpu1 = cpu_seconds();
+    let (batches1, ops1) = metrics(s.clone()).await;
     assert_eq!(done, jobs / points * points);
     Arc::try_unwrap(s).ok().unwrap().stop().await;
-    done as f64 / secs
+    let ((total, sqlite), n) = match (cpu0, cpu1) {
+        (Some((t0, s0)), Some((t1, s1))) => ((t1 - t0, s1 - s0), done as f64),
+        _ => ((f64::NAN, f64::NAN), done as f64),
+    };
+    Run {
+        rate: n / secs,
+        cpu_us: total / n * 1e6,
+        sqlite_us: sqlite / n * 1e6,
+        cores: total / secs,
+        batch: (ops1 - ops0) / (batches1 - batches0).max(1.0),
+    }
+}
+
+/// Heartbeats per second: `clients` leases, each heartbeated `per_client` times in a loop.
+async fn heartbeats_per_second(clients: usize, per_client: usize) -> f64 {
+    let s = Arc::new(TestServer::start(|_| {}).await);
+    s.submit(&json!({"name": "hb", "scene": granite(), "realizations": clients, "seed": 1}))
+        .await;
+    let mut leases = Vec::new();
+    for c in 0..clients {
+        leases.push(s.claim(&format!("hb-{c}")).await.unwrap());
+    }
+    let t0 = Instant::now();
+    let mut tasks = Vec::new();
+    for lease in leases {
+        let s = s.clone();
+        tasks.push(tokio::spawn(async move {
+            let job = lease["job"].as_i64().unwrap();
+            let body = json!({"lease_token": lease["lease_token"], "progress": 0.5});
+            for _ in 0..per_client {
+                let r = s.post(&format!("/jobs/{job}/heartbeat"), &body).await;
+                assert_eq!(r.status(), 200);
+                r.bytes().await.unwrap();
+            }
+        }));
+    }
+    for t in tasks {
+        t.await.unwrap();
+    }
+    let rate = (clients * per_client) as f64 / t0.elapsed().as_secs_f64();
+    Arc::try_unwrap(s).ok().unwrap().stop().await;
+    rate
 }
 
 /// Pairs per second calling the queue functions directly (no HTTP), one task, `jobs` jobs.
@@ -184,8 +282,12 @@ async fn main() {
             .unwrap_or(1)
     );
     println!();
-    println!("| clients | jobs per run | claim+result pairs/s (median of {runs}) |");
-    println!("|--------:|-------------:|---------------------------------:|");
+    println!(
+        "| clients | jobs per run | claim+result pairs/s (median of {runs}) | CPU µs/pair | of which SQLite thread | cores busy | ops per commit |"
+    );
+    println!(
+        "|--------:|-------------:|---------------------------------:|------------:|-------------:|-----------:|---------------:|"
+    );
     let mut at64 = 0.0;
     // GRAINFRAC_BENCH_ONLY_STATS=1 skips the throughput part.
     let http_sizes: &[(usize, usize)] = if std::env::var_os("GRAINFRAC_BENCH_ONLY_STATS").is_some()
@@ -195,15 +297,32 @@ async fn main() {
         &[(1, 3_000), (16, 10_000), (64, 20_000)]
     };
     for &(clients, jobs) in http_sizes {
-        let mut rates = Vec::new();
+        let mut all = Vec::new();
         for _ in 0..runs {
-            rates.push(pairs_per_second(clients, jobs).await);
+            all.push(pairs_per_second(clients, jobs).await);
         }
-        let m = median(rates);
+        let med = |f: fn(&Run) -> f64| median(all.iter().map(f).collect());
+        let m = med(|r| r.rate);
         if clients == 64 {
             at64 = m;
         }
-        println!("| {clients:>7} | {jobs:>12} | {m:>32.0} |");
+        println!(
+            "| {clients:>7} | {jobs:>12} | {m:>32.0} | {:>11.0} | {:>12.0} | {:>10.2} | {:>14.1} |",
+            med(|r| r.cpu_us),
+            med(|r| r.sqlite_us),
+            med(|r| r.cores),
+            med(|r| r.batch),
+        );
+    }
+
+    let mut hb = 0.0;
+    if !http_sizes.is_empty() {
+        let mut rates = Vec::new();
+        for _ in 0..runs {
+            rates.push(heartbeats_per_second(64, 300).await);
+        }
+        hb = median(rates);
+        println!("| heartbeats, 64 clients | 19200 | {hb:>32.0} (heartbeats/s) |");
     }
 
     let mut direct = Vec::new();
@@ -287,16 +406,20 @@ async fn main() {
 
     println!();
     println!(
-        "Workers one server sustains, from {at64:.0} pairs/s at 64 clients. Each job costs one claim,"
+        "Workers one server sustains at 64 clients: {at64:.0} claim+result pairs/s and {hb:.0} \
+         heartbeats/s. Each job costs one claim, one result and a heartbeat every lease/3 = 20 s \
+         (the worker's default with the server's 60 s lease), so one worker on T-second jobs \
+         uses 1/T pairs/s and 1/20 heartbeats/s; W = 1 / (1/(T·pairs/s) + 1/(20·heartbeats/s))."
     );
-    println!("one result and a heartbeat every lease/3 = 20 s (counted as half a pair each):");
     println!("| seconds per job | heartbeats per job | workers at 100 % of capacity | at 50 % |");
     println!("|----------------:|-------------------:|-----------------------------:|--------:|");
     for t in [10.0f64, 60.0] {
-        let hb = (t / 20.0).floor();
-        let per_worker = (1.0 + 0.5 * hb) / t;
-        let w = at64 / per_worker;
-        println!("| {t:>15.0} | {hb:>18.0} | {w:>28.0} | {:>7.0} |", w / 2.0);
+        let per_job = t / 20.0;
+        let w = 1.0 / (1.0 / (t * at64) + 1.0 / (20.0 * hb));
+        println!(
+            "| {t:>15.0} | {per_job:>18.1} | {w:>28.0} | {:>7.0} |",
+            w / 2.0
+        );
     }
     db.close().await;
 }

@@ -21,6 +21,8 @@
 
 use std::future::Future;
 use std::pin::Pin;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use sqlx::{SqliteConnection, SqlitePool};
 use tokio::sync::{mpsc, oneshot, watch};
@@ -81,6 +83,18 @@ where
 #[derive(Clone)]
 pub struct Writer {
     tx: mpsc::Sender<Box<dyn Pending>>,
+    counts: Arc<Counts>,
+}
+
+/// What the writer task did since start-up (for `/metrics`).
+#[derive(Debug, Default)]
+pub struct Counts {
+    /// Transactions committed.
+    pub batches: AtomicU64,
+    /// Operations committed in them.
+    pub ops: AtomicU64,
+    /// Operations that failed with a database error (their batch ran again without them).
+    pub failed: AtomicU64,
 }
 
 impl Writer {
@@ -91,7 +105,14 @@ impl Writer {
         stop: watch::Receiver<bool>,
     ) -> (Writer, tokio::task::JoinHandle<()>) {
         let (tx, rx) = mpsc::channel(QUEUE_DEPTH);
-        (Writer { tx }, tokio::spawn(run(pool, rx, stop)))
+        let counts = Arc::new(Counts::default());
+        let task = tokio::spawn(run(pool, rx, stop, counts.clone()));
+        (Writer { tx, counts }, task)
+    }
+
+    /// Batches and operations committed so far.
+    pub fn counts(&self) -> &Counts {
+        &self.counts
     }
 
     /// Run `f` on `data` inside the next batch transaction; its value and `data` back once
@@ -135,6 +156,7 @@ async fn run(
     pool: SqlitePool,
     mut rx: mpsc::Receiver<Box<dyn Pending>>,
     mut stop: watch::Receiver<bool>,
+    counts: Arc<Counts>,
 ) {
     let mut batch: Vec<Box<dyn Pending>> = Vec::with_capacity(MAX_BATCH);
     loop {
@@ -150,14 +172,18 @@ async fn run(
         if n == 0 {
             return;
         }
-        settle(&pool, &mut batch).await;
+        settle(&pool, &mut batch, &counts).await;
     }
 }
 
 /// Run `batch`, commit it and answer every operation in it.
-async fn settle(pool: &SqlitePool, batch: &mut Vec<Box<dyn Pending>>) {
-    match run_batch(pool, batch).await {
-        Ok(()) => batch.drain(..).for_each(|op| op.answer(None)),
+async fn settle(pool: &SqlitePool, batch: &mut Vec<Box<dyn Pending>>, counts: &Counts) {
+    match run_batch(pool, batch, counts).await {
+        Ok(()) => {
+            counts.batches.fetch_add(1, Ordering::Relaxed);
+            counts.ops.fetch_add(batch.len() as u64, Ordering::Relaxed);
+            batch.drain(..).for_each(|op| op.answer(None));
+        }
         Err(e) => {
             tracing::error!(error = %e, ops = batch.len(), "write batch failed");
             let msg = format!("write batch failed, nothing of it was stored: {e}");
@@ -174,6 +200,7 @@ async fn settle(pool: &SqlitePool, batch: &mut Vec<Box<dyn Pending>>) {
 async fn run_batch(
     pool: &SqlitePool,
     batch: &mut Vec<Box<dyn Pending>>,
+    counts: &Counts,
 ) -> Result<(), sqlx::Error> {
     while !batch.is_empty() {
         let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
@@ -189,6 +216,7 @@ async fn run_batch(
         };
         tx.rollback().await?;
         tracing::warn!(error = %e, "write failed; rerunning the rest of its batch");
+        counts.failed.fetch_add(1, Ordering::Relaxed);
         batch.remove(i).answer(Some(e));
     }
     Ok(())
@@ -196,8 +224,7 @@ async fn run_batch(
 
 #[cfg(test)]
 mod tests {
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::atomic::AtomicUsize;
 
     use super::*;
 
@@ -241,8 +268,11 @@ mod tests {
             Box::pin(async move { insert(c, 3).await.map(|_| "c") })
         });
         let mut batch = vec![a, b, c];
-        settle(&db.writer, &mut batch).await;
+        let counts = Counts::default();
+        settle(&db.writer, &mut batch, &counts).await;
         assert!(batch.is_empty());
+        assert_eq!(counts.ops.load(Ordering::Relaxed), 2);
+        assert_eq!(counts.failed.load(Ordering::Relaxed), 1);
         assert_eq!(a_answer.await.unwrap().unwrap().0, "a");
         assert!(matches!(
             b_answer.await.unwrap(),
@@ -293,6 +323,9 @@ mod tests {
         for c in calls {
             c.await.unwrap();
         }
+        let counts = writer.counts();
+        assert_eq!(counts.ops.load(Ordering::Relaxed), 500);
+        assert!(counts.batches.load(Ordering::Relaxed) <= 500);
         stop_tx.send(true).unwrap();
         task.await.unwrap();
         assert!(matches!(

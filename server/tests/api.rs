@@ -360,6 +360,19 @@ async fn operations_endpoints_answer() {
     assert!(m.contains("grainfrac_lease_expiries_total 0"), "{m}");
     assert!(m.contains("grainfrac_workers_seen 1"), "{m}");
     assert!(m.contains("grainfrac_active_leases 0"), "{m}");
+    // The claim, the result, the reaper's passes and the workers' flush went through the writer.
+    let counter = |name: &str| -> u64 {
+        let line = m
+            .lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("{m}"));
+        line[name.len()..].trim().parse().unwrap()
+    };
+    let (batches, ops) = (
+        counter("grainfrac_write_batches_total"),
+        counter("grainfrac_write_ops_total"),
+    );
+    assert!(ops >= 4 && batches >= 1 && batches <= ops, "{m}");
     let doc = s.get_json("/openapi.json").await;
     assert!(
         doc["paths"]["/api/v1/jobs/claim"]["post"].is_object(),

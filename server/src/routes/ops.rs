@@ -141,6 +141,20 @@ pub async fn metrics(State(state): State<AppState>) -> AppResult<Response> {
          # TYPE grainfrac_claims_total counter\ngrainfrac_claims_total {}",
         m.claims.load(Ordering::Relaxed)
     );
+    let w = state.writer.counts();
+    let _ = writeln!(
+        out,
+        "# HELP grainfrac_write_batches_total Write transactions of the group-commit writer.\n\
+         # TYPE grainfrac_write_batches_total counter\ngrainfrac_write_batches_total {}",
+        w.batches.load(Ordering::Relaxed)
+    );
+    let _ = writeln!(
+        out,
+        "# HELP grainfrac_write_ops_total Claims, heartbeats, results, fails and reaper passes \
+         committed by the writer.\n\
+         # TYPE grainfrac_write_ops_total counter\ngrainfrac_write_ops_total {}",
+        w.ops.load(Ordering::Relaxed)
+    );
     let _ = writeln!(
         out,
         "# HELP grainfrac_lease_expiries_total Leases that ran out since start-up.\n\

@@ -4,7 +4,12 @@
 //!    clients against a real server (in this process, on a temporary SQLite file).
 //! 2. The statistics query over one sweep of 1,000,000 results inserted directly (cold: computed
 //!    from SQLite; warm: from the per-sweep cache).
-//! 3. From these, how many workers one server sustains at 10 s and 60 s per job.
+//! 3. Heartbeats per second at 64 clients, and from these how many workers one server
+//!    sustains at 10 s and 60 s per job.
+//!
+//! Each HTTP row also gives the CPU time per pair of the whole process (server, clients and
+//! SQLite share it), the part of it in the SQLite connection threads, the cores the process
+//! kept busy, and the mean number of operations per write transaction (group commit).
 //!
 //! Every figure is the median of several runs. `GRAINFRAC_BENCH_RESULTS` changes the size of
 //! the statistics sweep (default 1,000,000).
@@ -408,18 +413,16 @@ async fn main() {
     println!(
         "Workers one server sustains at 64 clients: {at64:.0} claim+result pairs/s and {hb:.0} \
          heartbeats/s. Each job costs one claim, one result and a heartbeat every lease/3 = 20 s \
-         (the worker's default with the server's 60 s lease), so one worker on T-second jobs \
-         uses 1/T pairs/s and 1/20 heartbeats/s; W = 1 / (1/(T·pairs/s) + 1/(20·heartbeats/s))."
+         (the worker's default with the server's 60 s lease; the first comes 20 s into a job), \
+         so a job of T seconds sends h = floor(T/20) heartbeats and W workers need W/T pairs/s \
+         and W·h/T heartbeats/s: W = T / (1/pairs + h/heartbeats)."
     );
     println!("| seconds per job | heartbeats per job | workers at 100 % of capacity | at 50 % |");
     println!("|----------------:|-------------------:|-----------------------------:|--------:|");
     for t in [10.0f64, 60.0] {
-        let per_job = t / 20.0;
-        let w = 1.0 / (1.0 / (t * at64) + 1.0 / (20.0 * hb));
-        println!(
-            "| {t:>15.0} | {per_job:>18.1} | {w:>28.0} | {:>7.0} |",
-            w / 2.0
-        );
+        let h = (t / 20.0).floor();
+        let w = t / (1.0 / at64 + h / hb);
+        println!("| {t:>15.0} | {h:>18.0} | {w:>28.0} | {:>7.0} |", w / 2.0);
     }
     db.close().await;
 }

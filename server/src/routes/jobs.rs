@@ -6,8 +6,8 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use axum::{Json, Router};
 use grainfrac_core::wire::{
-    ClaimRequest, ClaimResponse, FailRequest, FailResponse, HeartbeatRequest, HeartbeatResponse,
-    ResultRequest, ResultResponse,
+    ClaimRequest, ClaimResponse, ErrorBody, FailRequest, FailResponse, HeartbeatRequest,
+    HeartbeatResponse, ResultRequest, ResultResponse,
 };
 
 use crate::AppState;
@@ -15,6 +15,7 @@ use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::extract::ApiJson;
 use crate::queue::{self, Completed, Refusal};
+use sqlx::SqliteConnection;
 
 /// The worker routes.
 pub fn routes() -> Router<AppState> {
@@ -48,9 +49,10 @@ fn lease_s(state: &AppState) -> f64 {
 
 /// Lease the next job, or 204 when there is nothing to do.
 #[utoipa::path(post, path = "/api/v1/jobs/claim", tag = "workers",
-    request_body(content = serde_json::Value, description = "ClaimRequest {worker}"),
-    responses((status = 200, description = "ClaimResponse: a lease"), (status = 204, description = "nothing to do"),
-              (status = 401, description = "missing or wrong worker token")))]
+    request_body = ClaimRequest,
+    responses((status = 200, description = "a lease", body = ClaimResponse), (status = 204, description = "nothing to do"),
+              (status = 401, description = "missing or wrong worker token", body = ErrorBody),
+              (status = 422, description = "invalid worker name", body = ErrorBody)))]
 #[tracing::instrument(name = "claim", skip_all, fields(worker = %req.worker, job, sweep))]
 pub async fn claim(
     State(state): State<AppState>,
@@ -65,10 +67,14 @@ pub async fn claim(
     }
     let token = queue::new_token();
     let now = now_ms();
-    let mut tx = state.db.begin_write().await?;
-    let lease = queue::claim(&mut tx, &state.queue, &req.worker, &token, now).await?;
-    tx.commit().await?;
-    state.worker_seen(&req.worker, now, lease.is_some());
+    let cfg = state.queue;
+    let (lease, (worker, _)) = state
+        .writer
+        .run((req.worker, token), move |c, (worker, token)| {
+            Box::pin(async move { queue::claim(c, &cfg, worker, token, now).await })
+        })
+        .await?;
+    state.worker_seen(&worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
     };
@@ -80,6 +86,9 @@ pub async fn claim(
     span.record("job", lease.job);
     span.record("sweep", lease.sweep);
     tracing::debug!(attempt = lease.attempt, "leased");
+    let scene = lease
+        .scene()
+        .map_err(|e| AppError::Internal(format!("job {} scene: {e}", lease.job)))?;
     Ok(Json(ClaimResponse {
         job: lease.job,
         sweep: lease.sweep,
@@ -87,7 +96,7 @@ pub async fn claim(
         lease_token: lease.lease_token,
         lease_expires_at: rfc3339(lease.lease_expires_at),
         lease_s: lease_s(&state),
-        scene: lease.scene,
+        scene,
     })
     .into_response())
 }
@@ -95,9 +104,10 @@ pub async fn claim(
 /// Extend a lease; 409 when it is lost or the sweep was cancelled.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/heartbeat", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "HeartbeatRequest {lease_token, progress}"),
-    responses((status = 200, description = "HeartbeatResponse"), (status = 409, description = "lease lost or sweep cancelled"),
-              (status = 404, description = "no such job")))]
+    request_body = HeartbeatRequest,
+    responses((status = 200, description = "the lease, extended", body = HeartbeatResponse),
+              (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
+              (status = 404, description = "no such job", body = ErrorBody)))]
 #[tracing::instrument(name = "heartbeat", skip_all, fields(job))]
 pub async fn heartbeat(
     State(state): State<AppState>,
@@ -114,17 +124,15 @@ pub async fn heartbeat(
             "must be a number in [0, 1]",
         ));
     }
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::heartbeat(
-        &mut tx,
-        &state.queue,
-        job,
-        &req.lease_token,
-        req.progress,
-        now_ms(),
-    )
-    .await?;
-    tx.commit().await?;
+    let (cfg, now) = (state.queue, now_ms());
+    let (r, _) = state
+        .writer
+        .run(req, move |c, req| {
+            Box::pin(async move {
+                queue::heartbeat(c, &cfg, job, &req.lease_token, req.progress, now).await
+            })
+        })
+        .await?;
     let expires = r.map_err(|e| refused(job, e))?;
     Ok(Json(HeartbeatResponse {
         lease_expires_at: rfc3339(expires),
@@ -137,10 +145,11 @@ pub async fn heartbeat(
 /// and changes nothing.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/result", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "ResultRequest {lease_token, summary, curve, specimen_svg}"),
-    responses((status = 200, description = "ResultResponse {stored}"), (status = 409, description = "lease lost or sweep cancelled"),
-              (status = 413, description = "body larger than the server's limit"),
-              (status = 422, description = "summary does not belong to this job, or specimen_svg is not an SVG")))]
+    request_body = ResultRequest,
+    responses((status = 200, description = "stored, or a repeat of this lease's stored result", body = ResultResponse),
+              (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
+              (status = 413, description = "body larger than the server's limit", body = ErrorBody),
+              (status = 422, description = "summary does not belong to this job, or a field is invalid", body = ErrorBody)))]
 #[tracing::instrument(name = "result", skip_all, fields(job))]
 pub async fn result(
     State(state): State<AppState>,
@@ -170,40 +179,31 @@ pub async fn result(
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::complete(
-        &mut tx,
-        job,
-        &req.lease_token,
-        s,
-        &summary_json,
-        req.curve.as_deref(),
-        now,
-    )
-    .await?;
-    if let Ok(Completed::WrongJob(seed, realization)) = r {
-        tx.rollback().await?;
-        return Err(AppError::invalid(
-            "wrong_result",
-            "summary.realization",
-            format!(
-                "job {job} is seed {seed}, realization {realization}; the summary is seed {}, \
-                 realization {}",
-                s.seed, s.realization
-            ),
-        ));
-    }
-    if let (Ok(Completed::Stored(_)), Some(svg)) = (&r, req.specimen_svg.as_deref()) {
-        queue::insert_specimen(&mut tx, job, svg).await?;
-    }
-    tx.commit().await?;
+    let (r, (req, _)) = state
+        .writer
+        .run((req, summary_json), move |c, (req, summary_json)| {
+            Box::pin(store_result(c, job, req, summary_json, now))
+        })
+        .await?;
     let stored = match r.map_err(|e| refused(job, e))? {
         Completed::Stored(sweep) => {
             state.bump_generation(sweep);
             state.metrics.result_stored(now);
             true
         }
-        Completed::Repeat | Completed::WrongJob(..) => false,
+        Completed::Repeat => false,
+        Completed::WrongJob(seed, realization) => {
+            let s = &req.summary;
+            return Err(AppError::invalid(
+                "wrong_result",
+                "summary.realization",
+                format!(
+                    "job {job} is seed {seed}, realization {realization}; the summary is seed \
+                     {}, realization {}",
+                    s.seed, s.realization
+                ),
+            ));
+        }
     };
     Ok(Json(ResultResponse { stored }))
 }
@@ -224,11 +224,39 @@ fn check_specimen_svg(svg: &str) -> AppResult<()> {
     }
 }
 
+/// Everything a validated result post writes, inside the writer's batch transaction:
+/// the job's state, the result row and the point's aggregates ([`queue::complete`]). Whatever
+/// else belongs to a stored result goes here too, after `complete` answered `Stored`, so it
+/// commits or vanishes with the result.
+async fn store_result(
+    conn: &mut SqliteConnection,
+    job: i64,
+    req: &ResultRequest,
+    summary_json: &str,
+    now: i64,
+) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    let r = queue::complete(
+        conn,
+        job,
+        &req.lease_token,
+        &req.summary,
+        summary_json,
+        req.curve.as_deref(),
+        now,
+    )
+    .await?;
+    if let (Ok(Completed::Stored(_)), Some(svg)) = (&r, req.specimen_svg.as_deref()) {
+        queue::insert_specimen(conn, job, svg).await?;
+    }
+    Ok(r)
+}
+
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
-    request_body(content = serde_json::Value, description = "FailRequest {lease_token, message, retryable}"),
-    responses((status = 200, description = "FailResponse {state, attempt}"), (status = 409, description = "lease lost")))]
+    request_body = FailRequest,
+    responses((status = 200, description = "the job's new state", body = FailResponse),
+              (status = 409, description = "lease lost", body = ErrorBody)))]
 #[tracing::instrument(name = "fail", skip_all, fields(job))]
 pub async fn fail(
     State(state): State<AppState>,
@@ -237,17 +265,20 @@ pub async fn fail(
 ) -> AppResult<Json<FailResponse>> {
     tracing::Span::current().record("job", job);
     let message: String = req.message.chars().take(4000).collect();
-    let mut tx = state.db.begin_write().await?;
-    let r = queue::fail(
-        &mut tx,
-        job,
-        &req.lease_token,
-        &message,
-        req.retryable,
-        now_ms(),
-    )
-    .await?;
-    tx.commit().await?;
+    let now = now_ms();
+    let (r, (_, message)) = state
+        .writer
+        .run((req, message), move |c, (req, message)| {
+            Box::pin(queue::fail(
+                c,
+                job,
+                &req.lease_token,
+                message,
+                req.retryable,
+                now,
+            ))
+        })
+        .await?;
     let (job_state, attempt) = r.map_err(|e| refused(job, e))?;
     tracing::info!(state = job_state.as_str(), attempt, %message, "worker reported failure");
     Ok(Json(FailResponse {

@@ -13,8 +13,9 @@
 //!   running peak;
 //! - `max_axial_strain`: the axial strain reached `loading.max_axial_strain`;
 //! - `cancelled`: the caller's flag was set; `max_steps`: the caller's step limit;
-//! - `energy_growth_after_peak`: the solver's instability check fired after the peak (stress
-//!   below 98 % of the peak with joints broken), typically when broken faces close under load;
+//! - `energy_growth_after_peak`: the solver's instability check fired after the peak (the
+//!   stress has fallen below 98 % of the running peak with joints broken, and has not set a new
+//!   peak since), typically when broken faces close under load;
 //!   the peak and the pre-peak measurements stand, the post-peak tail is cut. The same check
 //!   before the peak is an error ([`RunError::Solver`]).
 //!
@@ -231,10 +232,9 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
     if scene.output.hdf5 {
         snapshots.push(snapshot(&solver));
     }
-    let mut peak = f64::MIN;
     let mut stopped_because: String;
     let mut sample = 0usize;
-    let mut past_peak = false;
+    let mut watch = PeakWatch::new();
     loop {
         let mut force_sum = 0.0;
         let mut taken = 0u64;
@@ -253,9 +253,13 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
             // load, PHYSICS.md §4) ends the run with the peak already measured; before the peak
             // it is an error.
             match e {
-                SolverError::EnergyGrowth { .. } if past_peak && taken > 0 => {
+                SolverError::EnergyGrowth { .. } if watch.past_peak => {
                     tracing::warn!("{e}; the run ends after the peak");
                     stopped_because = "energy_growth_after_peak".into();
+                    if taken == 0 {
+                        // The check fired on the sample's first step: nothing to average.
+                        break;
+                    }
                 }
                 e => return Err(e.into()),
             }
@@ -300,8 +304,8 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
         }
 
         let stress = point.axial_stress_mpa - spec.stress_offset_mpa;
-        peak = peak.max(stress);
-        past_peak = counts.total > 0 && stress < 0.98 * peak;
+        watch.observe(stress, counts.total > 0);
+        let peak = watch.peak;
         let loaded = solver.time_s() > loaded_after_s;
         let drop_limit = loading.stop_after_peak_fraction * peak;
         let post_peak = fracture && counts.total > 0 && loaded && peak > 0.0 && stress < drop_limit;
@@ -455,4 +459,68 @@ pub fn svg_cracks(broken: &[BrokenJoint]) -> Vec<crate::svg::SvgCrack> {
 /// Broken joints of one kind among `broken`.
 pub fn count_kind(broken: &[BrokenJoint], kind: BoundaryKind) -> usize {
     broken.iter().filter(|b| b.kind == kind).count()
+}
+
+/// The running peak of the stress samples and whether the run is past it.
+///
+/// Past the peak means: since the running peak was last raised, a sample has fallen below 98 %
+/// of it with joints broken. It is latched until a new peak, because post-peak stick-slip can
+/// bring one sample back near the peak just before broken faces close under load.
+#[derive(Debug, Clone, Copy)]
+struct PeakWatch {
+    /// Largest stress sampled so far, MPa.
+    peak: f64,
+    past_peak: bool,
+}
+
+impl PeakWatch {
+    fn new() -> Self {
+        PeakWatch {
+            peak: f64::MIN,
+            past_peak: false,
+        }
+    }
+
+    /// Take one sample: `stress` in MPa, `cracked` when at least one joint has broken.
+    fn observe(&mut self, stress: f64, cracked: bool) {
+        if stress >= self.peak {
+            self.peak = stress;
+            self.past_peak = false;
+        } else if cracked && stress < 0.98 * self.peak {
+            self.past_peak = true;
+        }
+    }
+}
+
+#[cfg(test)]
+mod peak_watch_tests {
+    use super::PeakWatch;
+
+    fn run(samples: &[(f64, bool)]) -> PeakWatch {
+        let mut w = PeakWatch::new();
+        for &(s, c) in samples {
+            w.observe(s, c);
+        }
+        w
+    }
+
+    #[test]
+    fn a_drop_with_cracks_is_past_the_peak_and_stays_so_through_a_rebound_below_the_peak() {
+        let w = run(&[(100.0, false), (200.0, true), (190.0, true), (199.0, true)]);
+        assert_eq!(w.peak, 200.0);
+        assert!(
+            w.past_peak,
+            "a stick-slip rebound to 99.5 % keeps the run past the peak"
+        );
+    }
+
+    #[test]
+    fn a_new_peak_or_an_uncracked_dip_is_not_past_the_peak() {
+        assert!(!run(&[(200.0, true), (190.0, true), (201.0, true)]).past_peak);
+        assert!(!run(&[(200.0, false), (150.0, false)]).past_peak);
+        assert!(
+            !run(&[(200.0, true), (197.0, true)]).past_peak,
+            "within 2 % of the peak"
+        );
+    }
 }

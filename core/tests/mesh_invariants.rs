@@ -10,7 +10,9 @@ fn ucs_granite_keeps_every_invariant() {
     let s = scene_with(UCS, |_| {});
     let m = mesh_scene(&s).unwrap();
     check_invariants(&s, &m);
-    assert_eq!(m.report.grains, 398);
+    // The benchmark specimen of the README: about 200 grains, at least 10 k triangles.
+    assert_eq!(m.report.grains, 203);
+    assert!(m.triangulation.triangles.len() >= 10_000);
 }
 
 #[test]

@@ -7,16 +7,22 @@ use grainfrac_core::mesh::mesh_scene;
 use grainfrac_core::solver::time_step::selective_mass_factors;
 use grainfrac_core::solver::{Materials, Solver, SolverParams};
 
-/// The UCS granite scene's minerals and grains on a 10 × 20 mm specimen (about 30 grains, a
-/// few thousand triangles), elastic, quantile `q`.
-fn granite(q: f64) -> Scene {
+/// The UCS granite scene, elastic, quantile `q`: full size (203 grains, 11 k triangles) or its
+/// minerals and grains on a 10 × 20 mm specimen (about 30 grains, a few thousand triangles).
+fn granite_sized(q: f64, full: bool) -> Scene {
     let mut v: serde_json::Value =
         serde_json::from_str(include_str!("../../scenes/ucs-granite.json")).unwrap();
-    v["specimen"]["width_mm"] = 10.0.into();
-    v["specimen"]["height_mm"] = 20.0.into();
+    if !full {
+        v["specimen"]["width_mm"] = 10.0.into();
+        v["specimen"]["height_mm"] = 20.0.into();
+    }
     v["test"]["kind"] = "elastic".into();
     v["numerics"]["selective_mass_scaling"] = q.into();
     Scene::from_value(&v).unwrap()
+}
+
+fn granite(q: f64) -> Scene {
+    granite_sized(q, false)
 }
 
 #[test]
@@ -36,10 +42,11 @@ fn factors_lift_the_steps_below_the_quantile_to_it_and_leave_the_rest() {
 
 #[test]
 fn a_few_slivers_lift_the_step_for_a_tiny_added_mass() {
-    let plain = granite(0.0);
+    // Full size: the specimen whose slivers (where grain boundaries nearly touch) set the step.
+    let plain = granite_sized(0.0, true);
     let mesh = mesh_scene(&plain).unwrap().mesh;
     let s0 = Solver::from_scene(&mesh, &plain).unwrap();
-    let s1 = Solver::from_scene(&mesh, &granite(0.02)).unwrap();
+    let s1 = Solver::from_scene(&mesh, &granite_sized(0.02, true)).unwrap();
     let (t0, t1) = (s0.time_step(), s1.time_step());
     assert_eq!(t0.added_mass_fraction, 0.0);
     assert!(

@@ -56,7 +56,7 @@ fn mesh_writes_report_and_picture() {
     ] {
         assert!(report.get(field).is_some(), "mesh.json lacks {field}");
     }
-    assert_eq!(report["grains"], 398);
+    assert_eq!(report["grains"], 203);
     assert!(report["phase_fractions"]["quartz"].as_f64().unwrap() > 0.25);
     let svg = std::fs::read_to_string(dir.path().join("out/specimen.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
@@ -83,8 +83,8 @@ fn bad_scenes_exit_2_name_the_field_and_write_nothing() {
             "grains.mean_size_mm",
         ),
         (
-            edited(|v| v["mesh"]["element_size_mm"] = 2.5.into()),
-            "mesh.element_size_mm: element size 2.5 mm is larger than the grain size",
+            edited(|v| v["mesh"]["element_size_mm"] = 3.5.into()),
+            "mesh.element_size_mm: element size 3.5 mm is larger than the grain size",
         ),
         (
             edited(|v| v["specimen"]["width_m"] = 0.025.into()),

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use grainfrac_worker::study_cmd::Variation;
+
 const UCS: &str = include_str!("../../scenes/ucs-granite.json");
 const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
 
@@ -60,6 +62,11 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     let dir = tempfile::tempdir().unwrap();
     let scene = small(|v| {
         v["output"] = serde_json::json!({"hdf5": true, "snapshots": 4});
+        // Left out, so that the summary must echo its default.
+        v["numerics"]
+            .as_object_mut()
+            .unwrap()
+            .remove("time_step_safety");
     });
     let (code, err, out) = run(dir.path(), "ucs", &scene, 1);
     assert_eq!(code, 0, "{err}");
@@ -244,8 +251,15 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    // Reference + 5 knobs × 2 variants.
-    assert_eq!(csv.lines().count(), 1 + 11, "{csv}");
+    // Header, reference, then every variant of every knob (none coincides with this scene's
+    // own values).
+    let variants: usize = grainfrac_worker::study_cmd::AXES
+        .iter()
+        .map(|(_, v)| match v {
+            Variation::Factors(f) | Variation::Values(f) => f.len(),
+        })
+        .sum();
+    assert_eq!(csv.lines().count(), 2 + variants, "{csv}");
     let reference = csv.lines().nth(1).unwrap();
     assert!(reference.starts_with("reference,1,"), "{reference}");
     let f: Vec<&str> = reference.split(',').collect();

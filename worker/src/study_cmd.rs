@@ -10,7 +10,7 @@
 //! |---|---|
 //! | `mesh.element_size_mm` | ×1.25 (capped by the scene's size rules) |
 //! | `loading.platen_velocity_m_s` | ×2, ×4, ×8 |
-//! | `numerics.time_step_safety` | ×2 (at most 0.9) |
+//! | `numerics.time_step_safety` | ×1.6 (at most 0.9; the granite reference 0.5 becomes the default 0.8) |
 //! | `numerics.mass_scaling` | ×4 |
 //! | `numerics.selective_mass_scaling` | 0.05 (set, not scaled) |
 //! | `numerics.penalty_factor` | ×0.5 |
@@ -56,7 +56,7 @@ pub const AXES: [(&str, Variation); 6] = [
         "loading.platen_velocity_m_s",
         Variation::Factors(&[2.0, 4.0, 8.0]),
     ),
-    ("numerics.time_step_safety", Variation::Factors(&[2.0])),
+    ("numerics.time_step_safety", Variation::Factors(&[1.6])),
     ("numerics.mass_scaling", Variation::Factors(&[4.0])),
     (
         "numerics.selective_mass_scaling",

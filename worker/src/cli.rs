@@ -47,6 +47,10 @@ pub struct StudyArgs {
     /// which coarsen several knobs at once). Repeatable.
     #[arg(long)]
     pub compare: Vec<PathBuf>,
+    /// Reuse a run whose DIR/<knob>_<factor>/summary.json is already there for the same scene
+    /// and core version (an interrupted study goes on where it stopped).
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Arguments of `run`.

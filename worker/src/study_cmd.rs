@@ -12,7 +12,6 @@
 //! | `loading.platen_velocity_m_s` | ×2, ×4, ×8 |
 //! | `numerics.time_step_safety` | ×1.6 (at most 0.9; the granite reference 0.5 becomes the default 0.8) |
 //! | `numerics.mass_scaling` | ×4 |
-//! | `numerics.selective_mass_scaling` | 0.05 (set, not scaled) |
 //! | `numerics.penalty_factor` | ×0.5 |
 //!
 //! `--compare SCENE` adds runs of other scenes (same comparison), typically the production
@@ -21,7 +20,8 @@
 //! `DIR/study.csv`, `DIR/study.md` (the table), `DIR/study.svg` (wall time against relative
 //! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
 //! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
-//! with a note; a run that fails is reported as failed. `--jobs N` runs N at once; each run is
+//! with a note; a run that fails is reported as failed. `--resume` reuses the runs an earlier
+//! study of the same scenes left in DIR. `--jobs N` runs N at once; each run is
 //! deterministic on its own, so the results do not depend on N (wall times do, when N × threads
 //! exceeds the cores).
 
@@ -50,7 +50,7 @@ pub enum Variation {
 
 /// The knobs and how each is varied. One or a few steps per knob: at full size every run costs
 /// about a minute, and the reference several.
-pub const AXES: [(&str, Variation); 6] = [
+pub const AXES: [(&str, Variation); 5] = [
     ("mesh.element_size_mm", Variation::Factors(&[1.25])),
     (
         "loading.platen_velocity_m_s",
@@ -58,10 +58,6 @@ pub const AXES: [(&str, Variation); 6] = [
     ),
     ("numerics.time_step_safety", Variation::Factors(&[1.6])),
     ("numerics.mass_scaling", Variation::Factors(&[4.0])),
-    (
-        "numerics.selective_mass_scaling",
-        Variation::Values(&[0.05]),
-    ),
     ("numerics.penalty_factor", Variation::Factors(&[0.5])),
 ];
 
@@ -205,6 +201,10 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
                     };
                     let r = match &p.scene {
                         Err(e) => row(None, format!("skipped: {e}")),
+                        Ok(s) if args.resume && previous_run(&out_dirs[i], s).is_some() => {
+                            tracing::info!(axis = p.axis.as_str(), factor = p.factor, "reused");
+                            row(previous_run(&out_dirs[i], s), p.note.clone())
+                        }
                         Ok(s) => {
                             tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
                             match pool.install(|| run_scene(s, RunOptions::default())) {
@@ -241,6 +241,15 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     fs::write(args.out.join("study.svg"), study_svg(&rows, &reference)).map_err(failed)?;
     print!("{md}");
     Ok(())
+}
+
+/// The summary a previous study left in `dir`, when it ran `scene` on this core version.
+fn previous_run(dir: &std::path::Path, scene: &Scene) -> Option<Summary> {
+    let text = fs::read_to_string(dir.join("summary.json")).ok()?;
+    let summary: Summary = serde_json::from_str(&text).ok()?;
+    (summary.scene == scene.to_value()
+        && summary.core_version == grainfrac_core::summary::CORE_VERSION)
+        .then_some(summary)
 }
 
 fn errors(s: &Summary, r: &Summary) -> [f64; 3] {
@@ -336,7 +345,7 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
 /// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
     const COLOURS: [&str; AXES.len() + 2] = [
-        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#e377c2",
+        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
     ];
     let pts: Vec<(usize, f64, [f64; 3])> = rows
         .iter()

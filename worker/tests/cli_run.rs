@@ -267,4 +267,19 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
     assert!(out.join("study.svg").exists() && out.join("study.md").exists());
     assert!(out.join("reference/summary.json").exists());
     assert!(out.join("mass_scaling_4/curve.csv").exists());
+
+    // --resume reuses every finished run: same table (wall times included), files untouched.
+    let stamp = |p: &str| std::fs::metadata(out.join(p)).unwrap().modified().unwrap();
+    let before = stamp("reference/summary.json");
+    let o = Command::new(BIN)
+        .arg("study")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
+    assert_eq!(stamp("reference/summary.json"), before);
 }

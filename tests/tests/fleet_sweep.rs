@@ -1,10 +1,16 @@
 //! A sweep of 24 real realizations (scenes/tiny-sweep.json: 2 interphase strengths × 12) run by
 //! three worker processes with `--until-empty`: every job succeeds once, every worker exits 0,
-//! the statistics agree with the result rows, and a realization's specimen picture is served.
+//! the statistics agree with the result rows, a realization's specimen picture is served, and
+//! the dashboard in headless Chromium draws this real sweep.
+
+#[path = "../../server/tests/dashboard_support/mod.rs"]
+mod dashboard_support;
 
 use std::time::{Duration, Instant};
 
+use dashboard_support::{Browser, screenshot_dir};
 use grainfrac_tests::{Api, Server, sweep, worker};
+use serde_json::json;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn three_workers_complete_a_24_job_sweep_and_its_stats_match_its_results() {
@@ -103,4 +109,44 @@ async fn three_workers_complete_a_24_job_sweep_and_its_stats_match_its_results()
         "24 realizations, 3 workers: {wall:.1} s wall ({:.2} realizations/s)",
         24.0 / wall
     );
+
+    // The dashboard on this real finished sweep: one mark per result, a bar of 24 succeeded,
+    // and a clicked mark overlays its real curve and shows the specimen picture its worker posted.
+    let wait = Duration::from_secs(30);
+    let b = Browser::start(1360, 1800).await;
+    b.goto(&format!("{}/sweeps/{id}", server.url)).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 24",
+        wait,
+        "24 marks",
+    )
+    .await;
+    let segs = b
+        .eval(
+            "[...document.querySelectorAll('#sweep-progress .progress .seg')]
+               .map(e => [e.dataset.state, +e.dataset.count])",
+        )
+        .await;
+    assert_eq!(segs, json!([["succeeded", 24]]));
+    let job = r["job"].as_i64().unwrap();
+    b.click(&format!("#scatter-card .result-mark[data-job='{job}']"))
+        .await;
+    b.wait_for(
+        &format!(
+            "(() => {{ const i = document.getElementById('specimen-img');
+                      return !!i && i.dataset.job === '{job}' && i.complete && i.naturalWidth > 0; }})()"
+        ),
+        wait,
+        "the real specimen picture",
+    )
+    .await;
+    b.wait_for(
+        "document.querySelectorAll('#curves-card polyline.curve').length === 1",
+        wait,
+        "its stress-strain curve",
+    )
+    .await;
+    assert_eq!(b.eval("window.grainfracErrors").await, json!([]));
+    b.screenshot(&screenshot_dir().join("fleet-real-sweep.png"))
+        .await;
 }

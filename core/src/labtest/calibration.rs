@@ -17,36 +17,35 @@
 //! the UCS by ≈ 1.4 at little cost in BTS, which makes the targets reachable; s_t and s_c were
 //! then solved from the linear model and checked with fresh batches of ten realizations.
 //!
-//! Batches (proxy specimens, below; mean ± sd over the realizations, same seed, realizations
-//! 0..n):
+//! **Proxy batches** (6 × 12 mm UCS and a 10 mm disc, 2 mm grains, element 1 mm, platens at
+//! 0.25 m/s, about 23 grains; mean ± sd over realizations 0..n of seed 1) chose Δφ and the ratio
+//! s_c/s_t = 4:
 //!
-//! | s_t | s_c | Δφ ° | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa (CoV) | UCS/BTS |
+//! | s_t | s_c | Δφ ° | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa | UCS/BTS |
 //! |---|---|---|---|---|---|---|---|---|---|
 //! | 1 | 1 | 0 | 10 | 66.8 ± 1.0 | 0.249 | 99.6 ± 11.0 (11 %) | 10 | 13.7 ± 1.7 | 7.3 |
 //! | 1 | 2 | 0 | 9 | 66.6 ± 1.1 | 0.251 | 187.6 ± 13.4 (7 %) | 10 | 18.2 ± 3.3 | 10.3 |
 //! | 0.25 | 1.6 | 15 | 10 | 66.0 ± 1.1 | 0.263 | 202.0 ± 24.8 (12 %) | 10 | 7.0 ± 2.4 | 29.0 |
 //! | 0.5 | 1.6 | 15 | 10 | 66.2 ± 1.1 | 0.258 | 210.0 ± 25.0 (12 %) | 10 | 10.8 ± 2.7 | 19.5 |
-//! | **0.4** | **1.6** | **15** | 20 | **66.4 ± 0.9** | **0.261 ± 0.008** | **211.8 ± 20.0 (9.4 %)** | 20 | **9.29 ± 1.94** | **22.8** |
+//! | 0.4 | 1.6 | 15 | 20 | 66.4 ± 0.9 | 0.261 | 211.8 ± 20.0 (9.4 %) | 20 | 9.29 ± 1.94 | 22.8 |
 //!
-//! (The first two rows ran before the solver's contact penalty became p/6; the last three on the
-//! current code. A re-check after the final merge of mesher and solver: UCS 211.8 ± 20.0 MPa over
-//! realizations 0–19, E 66.4 ± 0.9 GPa, ν 0.261, BTS 9.20 ± 2.32 MPa over 0–9; 2 of the 20 UCS
-//! runs ended with `energy_growth_after_peak`.)
+//! **Full size.** The shipped scenes (`scenes/ucs-granite.json`, 25 × 50 mm, 203 grains, 11 k
+//! triangles; `scenes/brazilian-granite.json`, 40 mm disc, 204 grains; element 0.65 mm, their own
+//! numerics) are weaker than the proxy at (0.4, 1.6, 15°): UCS 168.5 and 145.0 MPa, BTS 6.07 and
+//! 7.78 MPa on realizations 0 and 1 (size effect and a finer mesh). Both strengths are close to
+//! linear in a common factor k on (s_t, s_c); UCS asked for k = 200 / 156.8 = 1.28 and BTS for
+//! 9.3 / 6.93 = 1.34, so k = 1.32 gave [`StrengthScaling::GRANITE`] = (0.528, 2.112, +15°),
+//! checked on realizations 0–9 of each scene:
 //!
-//! Conventional FDEM (`grains.model = "none"`) with the same joint laws, 10 realizations each:
-//! UCS 197.7 ± 13.0 MPa (CoV 6.6 %), E 68.3 GPa, ν 0.258, BTS 7.84 ± 0.87 MPa, UCS/BTS 25.2. In
-//! this model the high UCS/BTS comes from the joint laws (c/f_t ≈ 13–15, φ + 15°), not from the
-//! grain structure; the grain structure raises the scatter (GBM CoV 9–12 % against 6.6 %) and
-//! makes a third to a half of the cracks intragranular. The chosen set, [`StrengthScaling::GRANITE`], puts mean E, ν, UCS and BTS
-//! within one standard deviation of Lac du Bonnet, the CoV of UCS under 11 % and UCS/BTS
-//! between 10 and 25.
+//! | model | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa (CoV) | UCS/BTS |
+//! |---|---|---|---|---|---|---|---|
+//! | **GBM (the scenes)** | 10 | **66.3 ± 0.3** | **0.269 ± 0.004** | **205.7 ± 12.7 (6.2 %)** | 10 | **9.04 ± 1.05 (11.7 %)** | **22.8** |
+//! | Lac du Bonnet | | 69 ± 5.8 | 0.26 ± 0.04 | 200 ± 22 (11 %) | | 9.3 ± 1.3 (14 %) | ≈ 21 |
 //!
-//! The calibration batches ran on a proxy of the scenes that a shared 2-core machine can afford:
-//! the granite scenes' minerals, grain size (2 mm) and joint laws on a 6 × 12 mm UCS specimen
-//! and a 10 mm disc, element size 1 mm, platens at 0.25 m/s (about 23 grains per specimen
-//! instead of ≈ 300). The measured table and the chosen values are in the lab-test report; the
-//! full-size scenes are expected to show a lower scatter (more grains per specimen) and a
-//! somewhat lower strength (size effect), to be confirmed by a sweep on more cores.
+//! Every mean lies within one standard deviation of Lac du Bonnet, the CoV of UCS is below the
+//! lab's and UCS/BTS is between 10 and 25. 4 of the 10 UCS runs ended with
+//! `energy_growth_after_peak` (their peaks stand). The conventional model with the same laws
+//! (`grains.model = "none"`) is compared in the README ("GBM against conventional FDEM").
 
 use crate::scene::{JointLaw, Scene};
 
@@ -148,7 +147,10 @@ mod tests {
         let g = StrengthScaling::GRANITE;
         assert_eq!(b.tensile_strength_mpa, g.tensile * a.tensile_strength_mpa);
         assert_eq!(b.cohesion_mpa, g.cohesion * a.cohesion_mpa);
-        assert_eq!(b.friction_angle_deg, a.friction_angle_deg + g.friction_add_deg);
+        assert_eq!(
+            b.friction_angle_deg,
+            a.friction_angle_deg + g.friction_add_deg
+        );
         // G/f² unchanged: the cohesive length of every joint is kept.
         let l = |j: &JointLaw| j.fracture_energy_i_j_m2 / j.tensile_strength_mpa.powi(2);
         assert!((l(a) - l(b)).abs() < 1e-12 * l(a));

@@ -272,6 +272,9 @@ pub async fn insert_specimen(
     Ok(())
 }
 
+/// A job's state, lease token, lease expiry (ms), realization and its sweep's seed.
+type LeaseRow = (String, Option<String>, Option<i64>, i64, i64);
+
 /// Why a result post changed nothing: a repeat of this lease's stored result, a summary of
 /// another realization, or a refusal. One read.
 async fn not_completed(
@@ -280,7 +283,7 @@ async fn not_completed(
     token: &str,
     now: i64,
 ) -> Result<Result<Completed, Refusal>, sqlx::Error> {
-    let row: Option<(String, Option<String>, Option<i64>, i64, i64)> = sqlx::query_as(
+    let row: Option<LeaseRow> = sqlx::query_as(
         "SELECT jobs.state, jobs.lease_token, jobs.lease_expires_at, jobs.realization, sweeps.seed
          FROM jobs JOIN sweeps ON sweeps.id = jobs.sweep_id WHERE jobs.id = ?1",
     )

@@ -102,8 +102,8 @@ mod tests {
 
     fn laws(s: &Scene) -> Vec<JointLaw> {
         let mut v: Vec<JointLaw> = s.phases.iter().map(|p| p.joint()).collect();
-        v.push(s.boundaries.homophase.clone());
-        v.push(s.boundaries.interphase.clone());
+        v.push(s.boundaries.homophase);
+        v.push(s.boundaries.interphase);
         v
     }
 

@@ -236,18 +236,22 @@ mod tests {
             .map(|_| ())
     }
 
+    /// A database in `dir` with one table `t (x INTEGER NOT NULL UNIQUE)`.
+    async fn unique_table_db(dir: &std::path::Path) -> crate::Db {
+        let db = crate::Db::open(&dir.join("w.sqlite"), 1).await.unwrap();
+        sqlx::query("CREATE TABLE t (x INTEGER NOT NULL UNIQUE)")
+            .execute(&db.writer)
+            .await
+            .unwrap();
+        db
+    }
+
     /// One operation of a batch fails half-way: its first write is undone, it alone gets the
     /// error, and the others commit (having run again) and are answered once.
     #[tokio::test]
     async fn a_failing_operation_neither_poisons_its_batch_nor_leaves_writes() {
         let dir = tempfile::tempdir().unwrap();
-        let db = crate::Db::open(&dir.path().join("w.sqlite"), 1)
-            .await
-            .unwrap();
-        sqlx::query("CREATE TABLE t (x INTEGER NOT NULL UNIQUE)")
-            .execute(&db.writer)
-            .await
-            .unwrap();
+        let db = unique_table_db(dir.path()).await;
         let runs = Arc::new(AtomicUsize::new(0));
         let (a, a_answer) = pending(runs.clone(), |c, runs| {
             Box::pin(async move {
@@ -297,13 +301,7 @@ mod tests {
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn concurrent_operations_commit_and_the_task_drains_on_stop() {
         let dir = tempfile::tempdir().unwrap();
-        let db = crate::Db::open(&dir.path().join("w.sqlite"), 1)
-            .await
-            .unwrap();
-        sqlx::query("CREATE TABLE t (x INTEGER NOT NULL UNIQUE)")
-            .execute(&db.writer)
-            .await
-            .unwrap();
+        let db = unique_table_db(dir.path()).await;
         let (stop_tx, stop_rx) = watch::channel(false);
         let (writer, task) = Writer::start(db.writer.clone(), stop_rx);
         let mut calls = Vec::new();

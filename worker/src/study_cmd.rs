@@ -199,11 +199,15 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
                         summary,
                         note,
                     };
+                    let previous = match &p.scene {
+                        Ok(s) if args.resume => previous_run(&out_dirs[i], s),
+                        _ => None,
+                    };
                     let r = match &p.scene {
                         Err(e) => row(None, format!("skipped: {e}")),
-                        Ok(s) if args.resume && previous_run(&out_dirs[i], s).is_some() => {
+                        Ok(_) if previous.is_some() => {
                             tracing::info!(axis = p.axis.as_str(), factor = p.factor, "reused");
-                            row(previous_run(&out_dirs[i], s), p.note.clone())
+                            row(previous, p.note.clone())
                         }
                         Ok(s) => {
                             tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");

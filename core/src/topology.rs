@@ -131,8 +131,9 @@ impl FdemMesh {
 
     /// Build the FDEM topology from a conforming triangulation.
     ///
-    /// Cohesive elements are created in the order of their sorted vertex pairs, so the result
-    /// depends only on the triangulation, never on hashing or threads. Panics if an edge is shared
+    /// Cohesive elements are created in the order of their triangle pairs (A, B), A < B, so they
+    /// follow the triangles through memory and the result depends only on the triangulation,
+    /// never on hashing or threads. Panics if an edge is shared
     /// by more than two triangles (a non-manifold triangulation is a mesher bug).
     pub fn from_triangulation(tri: &Triangulation) -> FdemMesh {
         let nt = tri.triangles.len();
@@ -161,6 +162,7 @@ impl FdemMesh {
             }
         }
         edges.sort_unstable();
+        let mut joints: Vec<(u32, u8, u32, u8)> = Vec::with_capacity(edges.len() / 2);
         let mut i = 0;
         while i < edges.len() {
             let (lo, hi, ta, ka) = edges[i];
@@ -170,12 +172,17 @@ impl FdemMesh {
                     "edge {lo}-{hi} is shared by more than two triangles"
                 );
                 let (_, _, tb, kb) = edges[i + 1];
-                mesh.push_cohesive(ta, ka, tb, kb);
+                joints.push((ta, ka, tb, kb));
                 i += 2;
             } else {
                 mesh.boundary_edges.push((ta, ka));
                 i += 1;
             }
+        }
+        // (ta, tb) is unique per joint: two triangles share at most one edge.
+        joints.sort_unstable();
+        for (ta, ka, tb, kb) in joints {
+            mesh.push_cohesive(ta, ka, tb, kb);
         }
         mesh.boundary_edges.sort_unstable();
         mesh

@@ -233,12 +233,82 @@ pub fn mesh_grains(
         })
         .collect();
     smooth(&mut points, &triangles, &mobility, SMOOTHING_PASSES);
+    let (triangles, triangle_grain) = hilbert_order(&points, &triangles, &triangle_grain);
     Ok(ConformingMesh {
         points,
         triangles,
         triangle_grain,
         refinement_complete: result.refinement_complete,
     })
+}
+
+/// Cells per side of the grid on which triangle centroids are ranked along the Hilbert curve.
+const HILBERT_SIDE: u32 = 1 << 16;
+
+/// Triangles (and their grains) reordered along a Hilbert curve through their centroids.
+///
+/// Memory order is what the solver's hot loops walk: a triangle owns nodes 3t..3t+2 and the
+/// cohesive elements follow triangle order ([`FdemMesh::from_triangulation`]), so neighbours in
+/// space become neighbours in memory and the gathers of the joint and triangle stages hit cache.
+/// Spade's refinement order scatters them instead. Ties (equal cells) keep the input order, so the
+/// result depends on the mesh only.
+///
+/// [`FdemMesh::from_triangulation`]: crate::topology::FdemMesh::from_triangulation
+fn hilbert_order(
+    points: &[[f64; 2]],
+    triangles: &[[u32; 3]],
+    grains: &[u32],
+) -> (Vec<[u32; 3]>, Vec<u32>) {
+    let centroid = |t: &[u32; 3]| {
+        let p = t.map(|v| points[v as usize]);
+        [
+            (p[0][0] + p[1][0] + p[2][0]) / 3.0,
+            (p[0][1] + p[1][1] + p[2][1]) / 3.0,
+        ]
+    };
+    let cs: Vec<[f64; 2]> = triangles.iter().map(centroid).collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for c in &cs {
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+    let cell = |v: f64, k: usize| {
+        (((v - lo[k]) / span * HILBERT_SIDE as f64) as u32).min(HILBERT_SIDE - 1)
+    };
+    let mut order: Vec<(u64, usize)> = cs
+        .iter()
+        .enumerate()
+        .map(|(t, c)| (hilbert_index(cell(c[0], 0), cell(c[1], 1)), t))
+        .collect();
+    order.sort_unstable();
+    order
+        .iter()
+        .map(|&(_, t)| (triangles[t], grains[t]))
+        .unzip()
+}
+
+/// Position of cell (x, y) along the Hilbert curve over a [`HILBERT_SIDE`]² grid (the classic
+/// rotate-and-reflect walk from the largest quadrant down).
+fn hilbert_index(mut x: u32, mut y: u32) -> u64 {
+    let mut d = 0u64;
+    let mut s = HILBERT_SIDE / 2;
+    while s > 0 {
+        let rx = u32::from(x & s > 0);
+        let ry = u32::from(y & s > 0);
+        d += u64::from(s) * u64::from(s) * u64::from((3 * rx) ^ ry);
+        if ry == 0 {
+            if rx == 1 {
+                x = HILBERT_SIDE - 1 - x;
+                y = HILBERT_SIDE - 1 - y;
+            }
+            std::mem::swap(&mut x, &mut y);
+        }
+        s /= 2;
+    }
+    d
 }
 
 /// The inner face on the left of the first sub-segment of constraint edge a → b.

@@ -15,7 +15,7 @@
 //! Contact between broken pieces is the solver's (`numerics.contact`, on by default): off until
 //! the first joint breaks.
 //!
-//! Every speed starts with a cosine ramp over [`RAMP_TRANSITS`] transits of the slowest P wave
+//! Every speed starts with a cosine ramp over [`RAMP_TRANSITS`] transits of the mean P wave
 //! across the loading length.
 
 use crate::scene::{Scene, Specimen, TestKind};
@@ -102,17 +102,23 @@ fn mean(v: &[f64], nodes: &[u32]) -> f64 {
     nodes.iter().map(|&n| v[n as usize]).sum::<f64>() / nodes.len() as f64
 }
 
-/// Slowest plane-strain P-wave speed of the scene's phases (with mass scaling), m/s.
-pub fn slowest_p_wave_m_s(scene: &Scene) -> f64 {
-    scene
+/// Mean plane-strain P-wave speed across the specimen (with mass scaling), m/s: the time
+/// average of the phases' speeds weighted by area fraction, c̄ = 1/Σ(f_i/c_i), so that L/c̄ is
+/// the transit time of a wave crossing grains in proportion to their area (Wyllie's time-average
+/// rule). The slowest phase alone (biotite, 7 % of granite) would make the ramp a third longer
+/// than ten transits of the rock.
+pub fn transit_p_wave_m_s(scene: &Scene) -> f64 {
+    let total: f64 = scene.phases.iter().map(|p| p.area_fraction).sum();
+    let slowness: f64 = scene
         .phases
         .iter()
         .map(|p| {
             let (e, nu) = (p.youngs_modulus_gpa * 1e9, p.poisson_ratio);
             let m = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
-            (m / (p.density_kg_m3 * scene.numerics.mass_scaling)).sqrt()
+            p.area_fraction / (m / (p.density_kg_m3 * scene.numerics.mass_scaling)).sqrt()
         })
-        .fold(f64::INFINITY, f64::min)
+        .sum();
+    total / slowness
 }
 
 impl Frame {
@@ -126,7 +132,7 @@ impl Frame {
             Specimen::Disc { diameter_mm } => (diameter_mm * 1e-3, diameter_mm * 1e-3),
         };
         let eps = 1e-6 * length_m;
-        let ramp_s = RAMP_TRANSITS * length_m / slowest_p_wave_m_s(scene);
+        let ramp_s = RAMP_TRANSITS * length_m / transit_p_wave_m_s(scene);
         let speed = scene.loading.platen_velocity_m_s;
         let kind = scene.test.kind;
         let sign = if kind == TestKind::Tension { -1.0 } else { 1.0 };
@@ -309,5 +315,35 @@ impl Frame {
     pub fn volumetric_strain(&self, axial: f64, lateral: f64) -> f64 {
         // Geometric strains: ε_yy = −sign·axial, ε_xx = lateral; ε_v = −(ε_xx + ε_yy).
         self.sign * axial - lateral
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The time-average speed from first principles: transit of a column made of the phases in
+    /// layers as thick as their area fractions.
+    #[test]
+    fn transit_speed_is_the_time_average_of_the_phases() {
+        let mut v: serde_json::Value =
+            serde_json::from_str(include_str!("../../../scenes/ucs-granite.json")).unwrap();
+        let scene = Scene::from_value(&v).unwrap();
+        let c = |e_gpa: f64, nu: f64, rho: f64| {
+            (e_gpa * 1e9 * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu)) / rho).sqrt()
+        };
+        let transit: f64 = scene
+            .phases
+            .iter()
+            .map(|p| p.area_fraction / c(p.youngs_modulus_gpa, p.poisson_ratio, p.density_kg_m3))
+            .sum();
+        let got = transit_p_wave_m_s(&scene);
+        assert!((got * transit - 1.0).abs() < 1e-12, "{got}");
+        // Granite: between its slowest (biotite) and fastest (plagioclase) mineral.
+        assert!(got > 5_500.0 && got < 6_200.0, "{got}");
+        // Mass scaling k² slows every wave by k.
+        v["numerics"]["mass_scaling"] = 4.0.into();
+        let scaled = transit_p_wave_m_s(&Scene::from_value(&v).unwrap());
+        assert!((scaled * 2.0 / got - 1.0).abs() < 1e-12);
     }
 }

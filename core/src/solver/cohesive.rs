@@ -139,6 +139,8 @@ pub(crate) const BROKEN: u8 = 3;
 pub(crate) struct SofteningState {
     /// Running maximum of D at P, M, Q.
     pub dmax: [f64; 3],
+    /// z(dmax) at P, M, Q: the softening curve is evaluated only when damage grows.
+    pub z: [f64; 3],
     /// Previous (o, s, σ, τ, ψ) at each point, for the trapezoidal dissipation.
     pub prev: [[f64; 5]; 3],
     /// The opening passed its peak at some point and time.
@@ -158,6 +160,8 @@ pub(crate) struct PointLaw {
     pub tau: f64,
     /// Updated running maximum of damage.
     pub dmax: f64,
+    /// z at that maximum.
+    pub z: f64,
     /// Stored energy per unit area ψ, J/m².
     pub psi: f64,
     /// Mode I damage part (≥ 0).
@@ -166,14 +170,15 @@ pub(crate) struct PointLaw {
     pub d_ii: f64,
 }
 
-/// The joint law at one point: tractions from opening `o` and slip `s` (m), stiffness `k` = p/h.
+/// The joint law at one point: tractions from opening `o` and slip `s` (m), stiffness `k` = p/h,
+/// damage so far `dmax` and `z_at_dmax` = z(dmax) (1 when undamaged).
 #[inline(always)]
 pub(crate) fn point_law(
     law: &LawConst,
     k: f64,
     o: f64,
     s: f64,
-    dmax: f64,
+    (dmax, z_at_dmax): (f64, f64),
     fracture: bool,
 ) -> PointLaw {
     if !fracture {
@@ -182,6 +187,7 @@ pub(crate) fn point_law(
             sigma: k * o,
             tau: k * s,
             dmax: 0.0,
+            z: 1.0,
             psi: 0.5 * k * (o * o + s * s),
             d_i: 0.0,
             d_ii: 0.0,
@@ -197,12 +203,15 @@ pub(crate) fn point_law(
     let op = 2.0 * law.ft / k;
     let sp = 2.0 * fs / k;
     let abs_s = s.abs();
-    let (mut z, mut dnew, mut d_i, mut d_ii) = (1.0, dmax, 0.0, 0.0);
+    let (mut z, mut dnew, mut d_i, mut d_ii) = (z_at_dmax, dmax, 0.0, 0.0);
     if dmax > 0.0 || o > op || abs_s > sp {
         d_i = ((o - op) * law.inv_ot).max(0.0);
         d_ii = ((abs_s - sp) * fs * law.z_over_gii).max(0.0);
-        dnew = dmax.max((d_i * d_i + d_ii * d_ii).sqrt());
-        z = if dnew >= 1.0 { 0.0 } else { softening(dnew) };
+        let d = (d_i * d_i + d_ii * d_ii).sqrt();
+        if d > dmax {
+            dnew = d;
+            z = if dnew >= 1.0 { 0.0 } else { softening(dnew) };
+        }
     }
     let xi_o = o / op;
     let xi_s = abs_s / sp;
@@ -219,6 +228,7 @@ pub(crate) fn point_law(
         sigma,
         tau: if s < 0.0 { -tau_mag } else { tau_mag },
         dmax: dnew,
+        z,
         psi: psi_n + z * fs * sp * shape_integral(xi_s),
         d_i,
         d_ii,
@@ -278,6 +288,9 @@ fn joint_forces(
     [fpx, fpy, fqx, fqy, -fpx, -fpy, -fqx, -fqy]
 }
 
+/// Joints per block of the cohesive kernel (see [`cohesive_chunk`]).
+const JOINT_BLOCK: usize = 16;
+
 /// Simpson weights of P, M, Q as fractions of h.
 const WEIGHTS: [f64; 3] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
 
@@ -307,100 +320,119 @@ pub(crate) fn cohesive_chunk(
     want_energy: bool,
 ) -> CohesiveSums {
     let mut sums = CohesiveSums::default();
-    for i in 0..consts.len() {
-        if status[i] >= JUST_BROKEN {
-            if status[i] == JUST_BROKEN {
-                // Recorded by the solver last step; from now on it carries nothing.
-                status[i] = BROKEN;
-            }
-            continue;
-        }
-        let kc = &consts[i];
-        let law = &laws[kc.law as usize];
-        let [ap, aq, bp, bq] = kc.nodes.map(|n| n as usize);
-        // Mid-line tangent and normal (n from A into B).
-        let px = 0.5 * (x[ap] + x[bp]);
-        let py = 0.5 * (y[ap] + y[bp]);
-        let ex = 0.5 * (x[aq] + x[bq]) - px;
-        let ey = 0.5 * (y[aq] + y[bq]) - py;
-        let inv_len = 1.0 / (ex * ex + ey * ey).sqrt();
-        let (ex, ey) = (ex * inv_len, ey * inv_len);
-        let (nx, ny) = (ey, -ex);
-        let (dpx, dpy) = (x[bp] - x[ap], y[bp] - y[ap]);
-        let (dqx, dqy) = (x[bq] - x[aq], y[bq] - y[aq]);
-        let o = [
-            dpx * nx + dpy * ny,
-            0.5 * ((dpx + dqx) * nx + (dpy + dqy) * ny),
-            dqx * nx + dqy * ny,
-        ];
-        let s = [
-            dpx * ex + dpy * ey,
-            0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
-            dqx * ex + dqy * ey,
-        ];
-        if status[i] == ELASTIC
-            && fracture
-            && !want_energy
-            && let Some(t) = pre_peak_tractions(law, kc.k, &o, &s)
-        {
-            force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
-            continue;
-        }
-        let st = &mut soft[i];
-        let dmax_in = if status[i] == SOFTENING {
-            st.dmax
-        } else {
-            [0.0; 3]
-        };
-        let pts = [0, 1, 2].map(|j| point_law(law, kc.k, o[j], s[j], dmax_in[j], fracture));
-        if status[i] == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
-            // First step past a peak: start the history (no dissipation yet at the peak).
-            status[i] = SOFTENING;
-            *st = SofteningState::default();
-            for j in 0..3 {
-                st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
-            }
-        }
-        if status[i] == SOFTENING {
-            let mut dissipated = 0.0;
-            let mut broken_points = 0;
-            let mut ratio = 0.0;
-            for j in 0..3 {
-                let p = &pts[j];
-                let [o0, s0, sig0, tau0, psi0] = st.prev[j];
-                let work =
-                    0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
-                dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
-                st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
-                st.dmax[j] = p.dmax;
-                st.opened |= p.d_i > 0.0;
-                st.slid |= p.d_ii > 0.0;
-                if p.dmax >= 1.0 {
-                    broken_points += 1;
-                    let d = (p.d_i * p.d_i + p.d_ii * p.d_ii).sqrt();
-                    if d > 0.0 {
-                        ratio += p.d_ii / d;
-                    }
-                }
-            }
-            sums.dissipated += kc.ht * dissipated;
-            if broken_points >= 2 {
-                // Whatever elastic energy the joint still holds is released with it.
-                let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
-                sums.dissipated += kc.ht * stored;
-                st.mode_ii_ratio = ratio / broken_points as f64;
-                status[i] = JUST_BROKEN;
-                sums.newly_broken += 1;
-                force[i] = [0.0; 8];
+    // Blocks of joints: their mid-line lengths first, then one square root and division each in
+    // a loop with no other work, so the long-latency operations of neighbouring joints overlap
+    // (perf showed a fifth of this kernel waiting on one joint's sqrt → div chain).
+    let mut base = 0;
+    while base < consts.len() {
+        let m = JOINT_BLOCK.min(consts.len() - base);
+        let (mut ex_raw, mut ey_raw) = ([1.0; JOINT_BLOCK], [0.0; JOINT_BLOCK]);
+        for b in 0..m {
+            if status[base + b] >= JUST_BROKEN {
                 continue;
             }
+            let [ap, aq, bp, bq] = consts[base + b].nodes.map(|n| n as usize);
+            ex_raw[b] = 0.5 * (x[aq] + x[bq]) - 0.5 * (x[ap] + x[bp]);
+            ey_raw[b] = 0.5 * (y[aq] + y[bq]) - 0.5 * (y[ap] + y[bp]);
         }
-        if want_energy {
-            let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
-            sums.stored += kc.ht * stored;
+        let mut inv_len = [0.0; JOINT_BLOCK];
+        for b in 0..JOINT_BLOCK {
+            inv_len[b] = 1.0 / (ex_raw[b] * ex_raw[b] + ey_raw[b] * ey_raw[b]).sqrt();
         }
-        let t = pts.map(|p| (p.sigma, p.tau));
-        force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+        for b in 0..m {
+            let i = base + b;
+            if status[i] >= JUST_BROKEN {
+                if status[i] == JUST_BROKEN {
+                    // Recorded by the solver last step; from now on it carries nothing.
+                    status[i] = BROKEN;
+                }
+                continue;
+            }
+            let kc = &consts[i];
+            let law = &laws[kc.law as usize];
+            let [ap, aq, bp, bq] = kc.nodes.map(|n| n as usize);
+            // Mid-line tangent and normal (n from A into B).
+            let (ex, ey) = (ex_raw[b] * inv_len[b], ey_raw[b] * inv_len[b]);
+            let (nx, ny) = (ey, -ex);
+            let (dpx, dpy) = (x[bp] - x[ap], y[bp] - y[ap]);
+            let (dqx, dqy) = (x[bq] - x[aq], y[bq] - y[aq]);
+            let o = [
+                dpx * nx + dpy * ny,
+                0.5 * ((dpx + dqx) * nx + (dpy + dqy) * ny),
+                dqx * nx + dqy * ny,
+            ];
+            let s = [
+                dpx * ex + dpy * ey,
+                0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
+                dqx * ex + dqy * ey,
+            ];
+            if status[i] == ELASTIC
+                && fracture
+                && !want_energy
+                && let Some(t) = pre_peak_tractions(law, kc.k, &o, &s)
+            {
+                force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+                continue;
+            }
+            let st = &mut soft[i];
+            let (dmax_in, z_in) = if status[i] == SOFTENING {
+                (st.dmax, st.z)
+            } else {
+                ([0.0; 3], [1.0; 3])
+            };
+            let pts = [0, 1, 2]
+                .map(|j| point_law(law, kc.k, o[j], s[j], (dmax_in[j], z_in[j]), fracture));
+            if status[i] == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
+                // First step past a peak: start the history (no dissipation yet at the peak).
+                status[i] = SOFTENING;
+                *st = SofteningState::default();
+                for j in 0..3 {
+                    st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
+                }
+            }
+            if status[i] == SOFTENING {
+                let mut dissipated = 0.0;
+                let mut broken_points = 0;
+                let mut ratio = 0.0;
+                for j in 0..3 {
+                    let p = &pts[j];
+                    let [o0, s0, sig0, tau0, psi0] = st.prev[j];
+                    let work =
+                        0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
+                    dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
+                    st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
+                    st.dmax[j] = p.dmax;
+                    st.z[j] = p.z;
+                    st.opened |= p.d_i > 0.0;
+                    st.slid |= p.d_ii > 0.0;
+                    if p.dmax >= 1.0 {
+                        broken_points += 1;
+                        let d = (p.d_i * p.d_i + p.d_ii * p.d_ii).sqrt();
+                        if d > 0.0 {
+                            ratio += p.d_ii / d;
+                        }
+                    }
+                }
+                sums.dissipated += kc.ht * dissipated;
+                if broken_points >= 2 {
+                    // Whatever elastic energy the joint still holds is released with it.
+                    let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
+                    sums.dissipated += kc.ht * stored;
+                    st.mode_ii_ratio = ratio / broken_points as f64;
+                    status[i] = JUST_BROKEN;
+                    sums.newly_broken += 1;
+                    force[i] = [0.0; 8];
+                    continue;
+                }
+            }
+            if want_energy {
+                let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
+                sums.stored += kc.ht * stored;
+            }
+            let t = pts.map(|p| (p.sigma, p.tau));
+            force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+        }
+        base += m;
     }
     sums
 }
@@ -451,12 +483,12 @@ mod tests {
         let ot = 10.0 / (SOFTENING_INTEGRAL * 5e6);
         // Walk the opening to full breakage and integrate σ do.
         let n = 200_000;
-        let (mut dmax, mut work, mut prev_sigma, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
+        let (mut dmax, mut zmax, mut work, mut prev_sigma, mut peak) = (0.0, 1.0, 0.0, 0.0, 0.0f64);
         let end = op + ot;
         for i in 1..=n {
             let o = end * i as f64 / n as f64;
-            let p = point_law(&l, k, o, 0.0, dmax, true);
-            dmax = p.dmax;
+            let p = point_law(&l, k, o, 0.0, (dmax, zmax), true);
+            (dmax, zmax) = (p.dmax, p.z);
             work += 0.5 * (prev_sigma + p.sigma) * end / n as f64;
             prev_sigma = p.sigma;
             peak = peak.max(p.sigma);
@@ -475,7 +507,7 @@ mod tests {
         let s = [-2e-8, 5e-9, 4e-8];
         let fast = pre_peak_tractions(&l, k, &o, &s).unwrap();
         for j in 0..3 {
-            let full = point_law(&l, k, o[j], s[j], 0.0, true);
+            let full = point_law(&l, k, o[j], s[j], (0.0, 1.0), true);
             assert!((fast[j].0 - full.sigma).abs() <= 1e-9 * full.sigma.abs());
             assert!((fast[j].1 - full.tau).abs() <= 1e-9 * full.tau.abs());
         }
@@ -488,11 +520,11 @@ mod tests {
         let k = 1e15;
         let o = -10e6 / k; // σ_n = −10 MPa
         let mut peak = 0.0f64;
-        let mut dmax = 0.0;
+        let (mut dmax, mut zmax) = (0.0, 1.0);
         for i in 1..2000 {
             let s = i as f64 * 1e-10;
-            let p = point_law(&l, k, o, s, dmax, true);
-            dmax = p.dmax;
+            let p = point_law(&l, k, o, s, (dmax, zmax), true);
+            (dmax, zmax) = (p.dmax, p.z);
             peak = peak.max(p.tau);
         }
         let expected = 20e6 + 10e6 * 0.6;

@@ -170,6 +170,56 @@ struct IntegrateSums {
     gravity_b: f64,
 }
 
+/// One chunk's read-only nodal inputs to the integrator.
+struct NodalInputs<'a> {
+    fx: &'a [f64],
+    fy: &'a [f64],
+    fvx: &'a [f64],
+    fvy: &'a [f64],
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
+}
+
+/// Central differences over one chunk of nodes, with its energy sums. `GRAVITY` false skips the
+/// gravity work (zero then) when g = 0, the usual case.
+#[inline(always)]
+fn integrate_chunk<const GRAVITY: bool>(
+    dt: f64,
+    [gx, gy]: [f64; 2],
+    n: &NodalInputs<'_>,
+    x: &mut [f64],
+    y: &mut [f64],
+    vx: &mut [f64],
+    vy: &mut [f64],
+) -> IntegrateSums {
+    let mut s = IntegrateSums::default();
+    let len = x.len();
+    let (fx, fy, fvx, fvy) = (&n.fx[..len], &n.fy[..len], &n.fvx[..len], &n.fvy[..len]);
+    let (mass, inv_mass) = (&n.mass[..len], &n.inv_mass[..len]);
+    let (y, vx, vy) = (&mut y[..len], &mut vx[..len], &mut vy[..len]);
+    for i in 0..len {
+        let (m, im) = (mass[i], inv_mass[i]);
+        let (v0x, v0y) = (vx[i], vy[i]);
+        let (v1x, v1y) = if GRAVITY {
+            (v0x + dt * (fx[i] * im + gx), v0y + dt * (fy[i] * im + gy))
+        } else {
+            (v0x + dt * (fx[i] * im), v0y + dt * (fy[i] * im))
+        };
+        s.kinetic += 0.5 * m * (v0x * v1x + v0y * v1y);
+        s.damping_a -= fvx[i] * v0x + fvy[i] * v0y;
+        s.damping_b -= fvx[i] * v1x + fvy[i] * v1y;
+        if GRAVITY {
+            s.gravity_a += m * (gx * v0x + gy * v0y);
+            s.gravity_b += m * (gx * v1x + gy * v1y);
+        }
+        vx[i] = v1x;
+        vy[i] = v1y;
+        x[i] += dt * v1x;
+        y[i] += dt * v1y;
+    }
+    s
+}
+
 /// An FDEM simulation: mesh constants, nodal state, joint state, hooks and the energy budget.
 pub struct Solver {
     params: SolverParams,
@@ -863,25 +913,20 @@ impl Solver {
             .zip(self.vy.par_chunks_mut(NODE_CHUNK))
             .enumerate()
             .map(|(chunk, (((x, y), vx), vy))| {
-                let base = chunk * NODE_CHUNK;
-                let mut s = IntegrateSums::default();
-                for i in 0..x.len() {
-                    let g = base + i;
-                    let (m, im) = (mass[g], inv_mass[g]);
-                    let (v0x, v0y) = (vx[i], vy[i]);
-                    let v1x = v0x + dt * (fx[g] * im + gx);
-                    let v1y = v0y + dt * (fy[g] * im + gy);
-                    s.kinetic += 0.5 * m * (v0x * v1x + v0y * v1y);
-                    s.damping_a -= fvx[g] * v0x + fvy[g] * v0y;
-                    s.damping_b -= fvx[g] * v1x + fvy[g] * v1y;
-                    s.gravity_a += m * (gx * v0x + gy * v0y);
-                    s.gravity_b += m * (gx * v1x + gy * v1y);
-                    vx[i] = v1x;
-                    vy[i] = v1y;
-                    x[i] += dt * v1x;
-                    y[i] += dt * v1y;
+                let r = chunk * NODE_CHUNK..chunk * NODE_CHUNK + x.len();
+                let nodal = NodalInputs {
+                    fx: &fx[r.clone()],
+                    fy: &fy[r.clone()],
+                    fvx: &fvx[r.clone()],
+                    fvy: &fvy[r.clone()],
+                    mass: &mass[r.clone()],
+                    inv_mass: &inv_mass[r],
+                };
+                if gx == 0.0 && gy == 0.0 {
+                    integrate_chunk::<false>(dt, [gx, gy], &nodal, x, y, vx, vy)
+                } else {
+                    integrate_chunk::<true>(dt, [gx, gy], &nodal, x, y, vx, vy)
                 }
-                s
             })
             .collect_into_vec(&mut self.scratch_int);
         let mut t = IntegrateSums::default();

@@ -131,8 +131,8 @@ impl FdemMesh {
 
     /// Build the FDEM topology from a conforming triangulation.
     ///
-    /// Cohesive elements are created in the order of their triangle pairs (A, B), A < B, so they
-    /// follow the triangles through memory and the result depends only on the triangulation,
+    /// Cohesive elements are created in the order of (A, A's local edge), with A < B the two
+    /// triangles, so they follow the triangles through memory and the result depends only on the triangulation,
     /// never on hashing or threads. Panics if an edge is shared
     /// by more than two triangles (a non-manifold triangulation is a mesher bug).
     pub fn from_triangulation(tri: &Triangulation) -> FdemMesh {
@@ -179,7 +179,7 @@ impl FdemMesh {
                 i += 1;
             }
         }
-        // (ta, tb) is unique per joint: two triangles share at most one edge.
+        // By (A, A's edge): unique per joint, and A < B.
         joints.sort_unstable();
         for (ta, ka, tb, kb) in joints {
             mesh.push_cohesive(ta, ka, tb, kb);

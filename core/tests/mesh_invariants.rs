@@ -91,3 +91,39 @@ fn extreme_specimens_keep_every_invariant() {
         check_invariants(s, &m);
     }
 }
+
+/// Memory order follows space (the solver's gathers depend on it): consecutive triangles lie
+/// close together along the Hilbert curve, and the joints come in the order of their first
+/// triangle A (A < B), so a joint's nodes sit near the ones its neighbours in memory touch.
+#[test]
+fn triangles_and_joints_are_stored_in_space_filling_order() {
+    let s = scene_with(UCS, |_| {});
+    let mesh = mesh_scene(&s).unwrap().mesh;
+    let centroid = |t: usize| {
+        let n = 3 * t;
+        (
+            (mesh.node_x[n] + mesh.node_x[n + 1] + mesh.node_x[n + 2]) / 3.0,
+            (mesh.node_y[n] + mesh.node_y[n + 1] + mesh.node_y[n + 2]) / 3.0,
+        )
+    };
+    let h = s.mesh.element_size_mm * 1e-3;
+    let nt = mesh.n_triangles();
+    let steps: Vec<f64> = (1..nt)
+        .map(|t| {
+            let (a, b) = (centroid(t - 1), centroid(t));
+            (b.0 - a.0).hypot(b.1 - a.1)
+        })
+        .collect();
+    let mean = steps.iter().sum::<f64>() / steps.len() as f64;
+    // A random order would step about a third of the specimen (≈ 15 mm) each time.
+    assert!(mean < 1.5 * h, "mean step {mean:e} m for h = {h:e} m");
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert!(
+        sorted[steps.len() * 99 / 100] < 5.0 * h,
+        "p99 step {:e} m",
+        sorted[steps.len() * 99 / 100]
+    );
+    assert!(mesh.coh_tris.iter().all(|&[a, b]| a < b));
+    assert!(mesh.coh_tris.windows(2).all(|w| w[0][0] <= w[1][0]));
+}

@@ -50,7 +50,7 @@ pub enum Variation {
 
 /// The knobs and how each is varied. One or a few steps per knob: at full size every run costs
 /// about a minute, and the reference several.
-pub const AXES: [(&str, Variation); 5] = [
+pub const AXES: [(&str, Variation); 6] = [
     ("mesh.element_size_mm", Variation::Factors(&[1.25])),
     (
         "loading.platen_velocity_m_s",
@@ -58,6 +58,10 @@ pub const AXES: [(&str, Variation); 5] = [
     ),
     ("numerics.time_step_safety", Variation::Factors(&[1.6])),
     ("numerics.mass_scaling", Variation::Factors(&[4.0])),
+    (
+        "numerics.selective_mass_scaling",
+        Variation::Values(&[0.1, 0.2]),
+    ),
     ("numerics.penalty_factor", Variation::Factors(&[0.5])),
 ];
 
@@ -349,7 +353,7 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
 /// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
     const COLOURS: [&str; AXES.len() + 2] = [
-        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+        "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2",
     ];
     let pts: Vec<(usize, f64, [f64; 3])> = rows
         .iter()

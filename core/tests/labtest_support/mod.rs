@@ -17,6 +17,10 @@ pub fn small_granite(kind: &str) -> Value {
     s["specimen"] = json!({"shape": "rectangle", "width_mm": 6.0, "height_mm": 12.0});
     s["mesh"]["element_size_mm"] = 1.0.into();
     s["loading"]["platen_velocity_m_s"] = 0.25.into();
+    // With the full-size scenes' q = 0.1, this 23-grain UCS specimen ends with
+    // `energy_growth_after_peak` before the drop to 70 % that these tests check; the previous
+    // default q = 0.02 runs it to the drop.
+    s["numerics"]["selective_mass_scaling"] = 0.02.into();
     s
 }
 

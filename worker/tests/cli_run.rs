@@ -16,6 +16,9 @@ fn small(edit: impl FnOnce(&mut serde_json::Value)) -> String {
     v["specimen"] = serde_json::json!({"shape": "rectangle", "width_mm": 6.0, "height_mm": 12.0});
     v["mesh"]["element_size_mm"] = 1.0.into();
     v["loading"]["platen_velocity_m_s"] = 0.25.into();
+    // As in the core's lab-test suite: at the full-size q = 0.1 this specimen ends with
+    // `energy_growth_after_peak` before the drop to 70 %; q = 0.02 runs it to the drop.
+    v["numerics"]["selective_mass_scaling"] = 0.02.into();
     edit(&mut v);
     v.to_string()
 }

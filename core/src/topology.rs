@@ -132,9 +132,9 @@ impl FdemMesh {
     /// Build the FDEM topology from a conforming triangulation.
     ///
     /// Cohesive elements are created in the order of (A, A's local edge), with A < B the two
-    /// triangles, so they follow the triangles through memory and the result depends only on the triangulation,
-    /// never on hashing or threads. Panics if an edge is shared
-    /// by more than two triangles (a non-manifold triangulation is a mesher bug).
+    /// triangles, so they follow the triangles through memory, and the result depends only on
+    /// the triangulation, never on hashing or threads. Panics if an edge is shared by more than
+    /// two triangles (a non-manifold triangulation is a mesher bug).
     pub fn from_triangulation(tri: &Triangulation) -> FdemMesh {
         let nt = tri.triangles.len();
         assert_eq!(tri.triangle_grain.len(), nt, "one grain per triangle");

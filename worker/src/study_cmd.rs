@@ -12,6 +12,7 @@
 //! | `loading.platen_velocity_m_s` | ×2, ×4, ×8 |
 //! | `numerics.time_step_safety` | ×1.6 (at most 0.9; the granite reference 0.5 becomes the default 0.8) |
 //! | `numerics.mass_scaling` | ×4 |
+//! | `numerics.selective_mass_scaling` | q = 0.1, 0.2 (set, not scaled) |
 //! | `numerics.penalty_factor` | ×0.5 |
 //!
 //! `--compare SCENE` adds runs of other scenes (same comparison), typically the production

@@ -98,6 +98,65 @@ fn cell_grid_equals_brute_force_on_a_jostled_block_with_broken_joints() {
 }
 
 #[test]
+fn breaks_update_the_list_without_a_search_and_change_no_force() {
+    //   ┌──┬──┬──┐  joints break a few at a time while the nodes drift inside the skin.
+    //   │ ╱┆╲ │ ╱┆  After each step the updated list holds every pair that can touch now
+    //   └──┴──┴──┘  (brute force, no skin), and the forces equal those of a system that
+    //               searches from scratch every step, bit for bit.
+    let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.2, 0.8, 12, 8));
+    let skin = 0.02;
+    let mut incremental = ContactSystem::new(&mesh, params(skin));
+    let mut fresh = ContactSystem::new(&mesh, params(skin));
+    let n = mesh.n_nodes();
+    let mut rng = Rng(11);
+    // A fixed jostle direction per node, so positions drift smoothly by up to 0.9 skin.
+    let dir: Vec<[f64; 2]> = (0..n)
+        .map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)])
+        .collect();
+    let v: Vec<f64> = (0..n).map(|_| rng.uniform(-0.1, 0.1)).collect();
+    let mut order: Vec<usize> = (0..mesh.n_cohesive()).collect();
+    for i in (1..order.len()).rev() {
+        order.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+    let steps = 40;
+    let mut touching = 0;
+    for s in 0..steps {
+        for &c in order.iter().skip(s * 3).take(3) {
+            incremental.activate_broken(&mesh, c);
+            fresh.activate_broken(&mesh, c);
+        }
+        let a = 0.9 * skin / std::f64::consts::SQRT_2 * s as f64 / steps as f64;
+        let x: Vec<f64> = (0..n).map(|i| mesh.node_x[i] + a * dir[i][0]).collect();
+        let y: Vec<f64> = (0..n).map(|i| mesh.node_y[i] + a * dir[i][1]).collect();
+        let (mut f1x, mut f1y) = (vec![0.0; n], vec![0.0; n]);
+        let (mut f2x, mut f2y) = (vec![0.0; n], vec![0.0; n]);
+        let r1 = incremental.compute(&x, &y, &v, &v, 1e-6, &mut f1x, &mut f1y, &mut []);
+        fresh.search(&x, &y);
+        let r2 = fresh.compute(&x, &y, &v, &v, 1e-6, &mut f2x, &mut f2y, &mut []);
+        let must = incremental.brute_force_pairs_within(&x, &y, 0.0);
+        let listed = incremental.pairs();
+        for p in &must {
+            assert!(
+                listed.binary_search(p).is_ok(),
+                "step {s}: pair {p:?} missing"
+            );
+        }
+        for &(a, b) in listed {
+            assert!(incremental.may_touch(a as usize, b as usize));
+        }
+        assert_eq!(f1x, f2x, "step {s}");
+        assert_eq!(f1y, f2y, "step {s}");
+        assert_eq!(r1.contact_energy_j, r2.contact_energy_j);
+        assert_eq!(r1.touching, r2.touching);
+        touching += r1.touching;
+    }
+    assert!(touching > 0, "the jostle must make pieces touch");
+    // One search at the first step; the breaks of every later step were an update.
+    assert_eq!(incremental.searches(), 1);
+    assert_eq!(incremental.updates(), steps - 1);
+}
+
+#[test]
 fn intact_joints_hold_pairs_out_and_a_block_at_rest_feels_no_contact() {
     //   ┌──┬──┐  every free-surface triangle is a candidate, but triangles bonded along an
     //   │ ╱│╲ │  edge or through the joints around a shared vertex never pair, so at rest

@@ -10,10 +10,25 @@
 //! neighbouring cell. Cells are found by sorting (cell key, index): no hashing, no array
 //! sized by the domain, deterministic order, allocation-free once the buffers have grown.
 
-/// Scratch buffers of the cell-grid search (reused between searches).
+/// The cell grid of the last search: its sorted (cell key, circle index) entries and the frame
+/// that maps a point to its cell, kept so that later circles can be looked up in it
+/// ([`CellGrid::for_each_near`]). Buffers are reused between searches.
 #[derive(Debug, Clone, Default)]
 pub struct CellGrid {
     keys: Vec<(u64, u32)>,
+    frame: Option<Frame>,
+}
+
+/// Where the cells of the last search lie: origin, width, columns, rows, and the largest radius
+/// the width was made for.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    ncol: u64,
+    nrow: u64,
+    r_max: f64,
 }
 
 /// Bounding circles of the candidates: centres and radii, m.
@@ -45,19 +60,24 @@ impl CellGrid {
 
     /// All pairs `(i, j)`, i < j, of circles within reach (`Circles::near`) for which
     /// `allowed(i, j)` holds, appended to `out` in an order that depends only on the input
-    /// (the caller sorts them).
+    /// (the caller sorts them). Cells are sized for circles of radius up to the largest of `c`
+    /// and `r_cells` (m), so that [`CellGrid::for_each_near`] can later place circles that
+    /// large.
     pub fn search(
         &mut self,
         c: &Circles,
         skin: f64,
+        r_cells: f64,
         mut allowed: impl FnMut(usize, usize) -> bool,
         out: &mut Vec<(u32, u32)>,
     ) {
         let n = c.r.len();
+        self.keys.clear();
+        self.frame = None;
         if n < 2 {
             return;
         }
-        let r_max = c.r.iter().cloned().fold(0.0, f64::max);
+        let r_max = c.r.iter().cloned().fold(r_cells, f64::max);
         let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
         let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for i in 0..n {
@@ -81,12 +101,19 @@ impl CellGrid {
             let iy = ((c.cy[i] - y0) / cell).floor() as u64;
             (ix.min(ncol - 1), iy)
         };
-        self.keys.clear();
         for i in 0..n {
             let (ix, iy) = col_row(i);
             self.keys.push((iy * ncol + ix, i as u32));
         }
         self.keys.sort_unstable();
+        self.frame = Some(Frame {
+            x0,
+            y0,
+            cell,
+            ncol,
+            nrow: self.keys.last().map_or(1, |e| e.0 / ncol + 1),
+            r_max,
+        });
         let keys = &self.keys;
         let range = |key: u64| {
             let lo = keys.partition_point(|e| e.0 < key);
@@ -120,6 +147,47 @@ impl CellGrid {
                 }
             }
         }
+    }
+}
+
+impl CellGrid {
+    /// Calls `f(j)` for every circle `j` of the last search that may lie within reach of a
+    /// circle of radius `r` at (`cx`, `cy`) grown by the same skin: those in its cell and the 8
+    /// around it. Returns false, calling nothing, when the grid cannot answer: no search yet, or
+    /// `r` is larger than the radius its cells were sized for (then a partner may lie two cells
+    /// away). The caller tests the candidates with [`Circles::near`].
+    pub fn for_each_near(&self, cx: f64, cy: f64, r: f64, mut f: impl FnMut(usize)) -> bool {
+        let Some(fr) = self.frame else {
+            return false;
+        };
+        if !(r <= fr.r_max && cx.is_finite() && cy.is_finite()) {
+            return false;
+        }
+        // Signed cells: a circle outside the searched box still sees the cells along its edge.
+        let ix = ((cx - fr.x0) / fr.cell).floor();
+        let iy = ((cy - fr.y0) / fr.cell).floor();
+        let (ncol, nrow) = (fr.ncol as f64, fr.nrow as f64);
+        if ix < -1.0 || iy < -1.0 || ix > ncol || iy > nrow {
+            // More than a cell away from every searched circle: nothing within reach.
+            return true;
+        }
+        let (ix, iy) = (ix as i64, iy as i64);
+        let keys = &self.keys;
+        for jy in (iy - 1).max(0)..=(iy + 1).min(fr.nrow as i64 - 1) {
+            let lo_key = jy as u64 * fr.ncol + (ix - 1).max(0) as u64;
+            let hi_key = jy as u64 * fr.ncol + (ix + 1).min(fr.ncol as i64 - 1) as u64;
+            if hi_key < lo_key {
+                continue;
+            }
+            let lo = keys.partition_point(|e| e.0 < lo_key);
+            for e in &keys[lo..] {
+                if e.0 > hi_key {
+                    break;
+                }
+                f(e.1 as usize);
+            }
+        }
+        true
     }
 }
 

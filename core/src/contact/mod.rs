@@ -8,10 +8,16 @@
 //!
 //! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
 //! for every joint that broke in that update; then one call of [`ContactSystem::compute`] with
-//! x_n and the current (half-step) velocities, before the velocity update: it reruns the broad phase only when some candidate node has moved
-//! more than the Verlet skin since the last search (or after a joint broke), evaluates Munjiza's
-//! potential contact for every listed pair, applies Coulomb friction with a slip spring, then
-//! the platens, and ADDS the forces into `fx`, `fy`.
+//! x_n and the current (half-step) velocities, before the velocity update: it reruns the broad
+//! phase only when some candidate node has moved more than the Verlet skin since the last
+//! search; after joints broke it only adds the pairs they freed (partners of the triangles
+//! around the broken joints, looked up in the last search's cell grid). It then evaluates
+//! Munjiza's potential contact for every listed pair, applies Coulomb friction with a slip
+//! spring, then the platens, and ADDS the forces into `fx`, `fy`.
+//!
+//! A listed pair that does not touch carries no force and no stored slip, so any list that holds
+//! every pair that can touch gives the same forces, bit for bit: the incremental update and a
+//! fresh search differ only in how many idle pairs they list (tested).
 //!
 //! Pairs are evaluated in parallel but summed serially in sorted pair order: bit-identical for
 //! the same input on any thread count.
@@ -99,8 +105,8 @@ pub struct ContactStep {
 pub struct ContactSystem {
     params: ContactParams,
     bonds: Bonds,
-    /// Whether each triangle is a candidate.
-    is_candidate: Vec<bool>,
+    /// Index of each triangle in `candidates`, or `u32::MAX` if it is not one.
+    cand_index: Vec<u32>,
     /// Candidate triangles (free-surface ones first, then broken-joint faces as they appear).
     candidates: Vec<u32>,
     /// Candidate edges `(triangle, local edge)` for platen contact.
@@ -108,9 +114,20 @@ pub struct ContactSystem {
     /// Node positions at the last search, m (all nodes).
     x_search: Vec<f64>,
     y_search: Vec<f64>,
+    /// A full search is due (nothing searched yet).
     needs_search: bool,
     searches: usize,
+    updates: usize,
+    /// Triangles whose pairs a broken joint may have freed since the list was last brought up
+    /// to date: the fans of the joint's two vertices.
+    dirty: Vec<u32>,
+    /// Bounding circles of the candidates, each at its node positions in `x_search`: the first
+    /// `n_gridded` from the last full search (they are in `grid`), the rest added since.
     circles: Circles,
+    n_gridded: usize,
+    /// Radius the grid's cells are sized for, m: 1.25× the largest bounding circle of any
+    /// triangle at rest, so that faces freed later fit the grid of the last search.
+    r_cells: f64,
     grid: CellGrid,
     scratch_pairs: Vec<(u32, u32)>,
     /// Verlet list: triangle pairs (a < b), sorted, with their stored elastic slip (m).
@@ -123,6 +140,11 @@ pub struct ContactSystem {
     n_platens: usize,
     /// Per-chunk pair results (reused).
     results: Vec<PairResult>,
+    /// Bounding boxes `[x_min, x_max, y_min, y_max]` (m) of the candidates this step, by triangle.
+    boxes: Vec<[f64; 4]>,
+    /// The listed pairs whose boxes overlap this step (indices into `pairs`), and their slips.
+    live: Vec<u32>,
+    live_slip: Vec<f64>,
 }
 
 impl ContactSystem {
@@ -149,14 +171,18 @@ impl ContactSystem {
         let mut sys = ContactSystem {
             params,
             bonds: Bonds::new(mesh),
-            is_candidate: vec![false; nt],
+            cand_index: vec![u32::MAX; nt],
             candidates: Vec::new(),
             edges: mesh.boundary_edges.clone(),
             x_search: vec![0.0; mesh.n_nodes()],
             y_search: vec![0.0; mesh.n_nodes()],
             needs_search: true,
             searches: 0,
+            updates: 0,
+            dirty: Vec::new(),
             circles: Circles::default(),
+            n_gridded: 0,
+            r_cells: 0.0,
             grid: CellGrid::default(),
             scratch_pairs: Vec::new(),
             pairs: Vec::new(),
@@ -166,7 +192,14 @@ impl ContactSystem {
             platen_slip: Vec::new(),
             n_platens: 0,
             results: Vec::new(),
+            boxes: vec![[0.0; 4]; nt],
+            live: Vec::new(),
+            live_slip: Vec::new(),
         };
+        let all: Vec<u32> = (0..nt as u32).collect();
+        let mut rest = Circles::default();
+        Self::push_circles(&mut rest, &all, &mesh.node_x, &mesh.node_y);
+        sys.r_cells = 1.25 * rest.r.iter().copied().fold(0.0, f64::max);
         for &(t, k) in &mesh.boundary_edges {
             sys.add_face(t, k);
         }
@@ -185,8 +218,8 @@ impl ContactSystem {
         ];
         for node in ends {
             for f in self.bonds.fan(node) {
-                if !self.is_candidate[f as usize] {
-                    self.is_candidate[f as usize] = true;
+                if self.cand_index[f as usize] == u32::MAX {
+                    self.cand_index[f as usize] = self.candidates.len() as u32;
                     self.candidates.push(f);
                 }
             }
@@ -194,14 +227,21 @@ impl ContactSystem {
     }
 
     /// Joint `cohesive` has broken: both its faces become candidates (triangles, with their end
-    /// vertices' fans, and edges) and the pair across it may now interact. Forces a new search at the next `compute`.
-    /// Calling it again for the same joint does nothing.
+    /// vertices' fans, and edges) and the pair across it may now interact. The next `compute`
+    /// adds the pairs this frees to the list (an incremental update of the broad phase, see
+    /// [`ContactSystem::compute`]). Calling it again for the same joint does nothing.
     pub fn activate_broken(&mut self, mesh: &FdemMesh, cohesive: usize) {
         if !self.bonds.break_joint(cohesive) {
             return;
         }
-        let [ap, _, _, bq] = mesh.coh_nodes[cohesive];
+        let [ap, aq, _, bq] = mesh.coh_nodes[cohesive];
         let [ta, tb] = mesh.coh_tris[cohesive];
+        // Only pairs at the joint's two vertices change: the pair across it, and vertex-sharing
+        // pairs that intact joints no longer hold apart. All lie in the two fans.
+        for node in [ap, aq] {
+            let fan = self.bonds.fan(node as usize);
+            self.dirty.extend(fan);
+        }
         for (t, k) in [(ta, (ap % 3) as u8), (tb, (bq % 3) as u8)] {
             self.add_face(t, k);
             self.edges.push((t, k));
@@ -209,7 +249,6 @@ impl ContactSystem {
                 self.platen_slip.push(0.0);
             }
         }
-        self.needs_search = true;
     }
 
     /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of
@@ -241,9 +280,14 @@ impl ContactSystem {
         &self.pairs
     }
 
-    /// How many broad-phase searches have run.
+    /// How many full broad-phase searches have run.
     pub fn searches(&self) -> usize {
         self.searches
+    }
+
+    /// How many incremental updates (pairs freed by broken joints added without a search) ran.
+    pub fn updates(&self) -> usize {
+        self.updates
     }
 
     /// Total capacity (elements) of the buffers `compute` reuses: unchanged between warm steps
@@ -254,12 +298,15 @@ impl ContactSystem {
             + self.circles.r.capacity()
             + self.grid.capacity()
             + self.scratch_pairs.capacity()
+            + self.dirty.capacity()
             + self.pairs.capacity()
             + self.pair_slip.capacity()
             + self.old_pairs.capacity()
             + self.old_slip.capacity()
             + self.platen_slip.capacity()
             + self.results.capacity()
+            + self.live.capacity()
+            + self.live_slip.capacity()
     }
 
     /// Whether triangles `a`, `b` may interact (not held by intact joints).
@@ -272,12 +319,9 @@ impl ContactSystem {
         [[x[n], y[n]], [x[n + 1], y[n + 1]], [x[n + 2], y[n + 2]]]
     }
 
-    fn fill_circles(&mut self, x: &[f64], y: &[f64]) {
-        let c = &mut self.circles;
-        c.cx.clear();
-        c.cy.clear();
-        c.r.clear();
-        for &t in &self.candidates {
+    /// Appends the bounding circles of triangles `tris` at positions `x`, `y` to `c`.
+    fn push_circles(c: &mut Circles, tris: &[u32], x: &[f64], y: &[f64]) {
+        for &t in tris {
             let p = Self::corners(x, y, t as usize);
             let gx = (p[0][0] + p[1][0] + p[2][0]) / 3.0;
             let gy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
@@ -291,33 +335,55 @@ impl ContactSystem {
         }
     }
 
+    /// Records positions `x`, `y` of the nodes of `tris` as their reference for the skin test.
+    fn mark_searched(&mut self, from: usize, x: &[f64], y: &[f64]) {
+        for &t in &self.candidates[from..] {
+            for n in FdemMesh::tri_nodes(t as usize) {
+                self.x_search[n] = x[n];
+                self.y_search[n] = y[n];
+            }
+        }
+    }
+
     /// The brute-force reference list for positions `x`, `y`: every allowed candidate pair
     /// whose skin-grown bounding circles overlap, sorted (for tests of the broad phase).
-    pub fn brute_force_pairs(&mut self, x: &[f64], y: &[f64]) -> Vec<(u32, u32)> {
-        self.fill_circles(x, y);
+    pub fn brute_force_pairs(&self, x: &[f64], y: &[f64]) -> Vec<(u32, u32)> {
+        self.brute_force_pairs_within(x, y, self.params.skin_m)
+    }
+
+    /// As [`ContactSystem::brute_force_pairs`] with circles grown by `skin` (m) instead of the
+    /// parameter's: with `skin` = 0, the pairs that every valid Verlet list must hold.
+    pub fn brute_force_pairs_within(&self, x: &[f64], y: &[f64], skin: f64) -> Vec<(u32, u32)> {
+        let mut circles = Circles::default();
+        Self::push_circles(&mut circles, &self.candidates, x, y);
         let (cands, bonds) = (&self.candidates, &self.bonds);
-        let mut out: Vec<(u32, u32)> =
-            broad::brute_force(&self.circles, self.params.skin_m, |i, j| {
-                bonds.may_touch(cands[i] as usize, cands[j] as usize)
-            })
-            .into_iter()
-            .map(|(i, j)| {
-                let (a, b) = (cands[i as usize], cands[j as usize]);
-                (a.min(b), a.max(b))
-            })
-            .collect();
+        let mut out: Vec<(u32, u32)> = broad::brute_force(&circles, skin, |i, j| {
+            bonds.may_touch(cands[i] as usize, cands[j] as usize)
+        })
+        .into_iter()
+        .map(|(i, j)| {
+            let (a, b) = (cands[i as usize], cands[j as usize]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
         out.sort_unstable();
         out
     }
 
     /// Rerun the broad phase at positions `x`, `y`, keeping the stored slip of surviving pairs.
     pub fn search(&mut self, x: &[f64], y: &[f64]) {
-        self.fill_circles(x, y);
+        self.circles.cx.clear();
+        self.circles.cy.clear();
+        self.circles.r.clear();
+        Self::push_circles(&mut self.circles, &self.candidates, x, y);
+        self.n_gridded = self.candidates.len();
+        self.dirty.clear();
         self.scratch_pairs.clear();
         let (cands, bonds) = (&self.candidates, &self.bonds);
         self.grid.search(
             &self.circles,
             self.params.skin_m,
+            self.r_cells,
             |i, j| bonds.may_touch(cands[i] as usize, cands[j] as usize),
             &mut self.scratch_pairs,
         );
@@ -326,22 +392,88 @@ impl ContactSystem {
             *p = (a.min(b), a.max(b));
         }
         self.scratch_pairs.sort_unstable();
+        self.merge_pairs(false);
+        self.mark_searched(0, x, y);
+        self.needs_search = false;
+        self.searches += 1;
+    }
+
+    /// Brings the list up to date after joints broke, without a search: the circles of the new
+    /// candidates (at `x`, `y`, which become their reference for the skin test) and, for every
+    /// dirty triangle, its partners among the gridded circles (by the last search's grid) and
+    /// the circles added since. Every circle stays at its own reference positions, and each
+    /// node is tested against its own reference, so the Verlet guarantee holds as after a
+    /// full search. Returns false, changing no pair, when a full search is needed instead: a new
+    /// circle larger than the grid's cells allow, or so many added circles that testing them
+    /// one by one would cost more than a search.
+    fn update(&mut self, x: &[f64], y: &[f64]) -> bool {
+        let from = self.circles.r.len();
+        Self::push_circles(&mut self.circles, &self.candidates[from..], x, y);
+        self.mark_searched(from, x, y);
+        let added = self.candidates.len() - self.n_gridded;
+        if added > (self.n_gridded / 4).max(128) {
+            return false;
+        }
+        self.dirty.sort_unstable();
+        self.dirty.dedup();
+        self.scratch_pairs.clear();
+        let (cands, index, bonds) = (&self.candidates, &self.cand_index, &self.bonds);
+        let (circles, grid, skin) = (&self.circles, &self.grid, self.params.skin_m);
+        let out = &mut self.scratch_pairs;
+        let mut consider = |i: usize, j: usize| {
+            if i != j && circles.near(i, j, skin) {
+                let (a, b) = (cands[i], cands[j]);
+                if bonds.may_touch(a as usize, b as usize) {
+                    out.push((a.min(b), a.max(b)));
+                }
+            }
+        };
+        for &t in &self.dirty {
+            let i = index[t as usize] as usize;
+            if i == u32::MAX as usize {
+                continue;
+            }
+            let (cx, cy, r) = (circles.cx[i], circles.cy[i], circles.r[i]);
+            if !grid.for_each_near(cx, cy, r, |j| consider(i, j)) {
+                return false;
+            }
+            for j in self.n_gridded..circles.r.len() {
+                consider(i, j);
+            }
+        }
+        self.dirty.clear();
+        self.scratch_pairs.sort_unstable();
+        self.scratch_pairs.dedup();
+        self.merge_pairs(true);
+        self.updates += 1;
+        true
+    }
+
+    /// Replaces the list by the sorted `scratch_pairs` (`keep`: false) or by the union of both
+    /// (`keep`: true), carrying over the stored slip of pairs already listed (new pairs start
+    /// at 0).
+    fn merge_pairs(&mut self, keep: bool) {
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
         std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
         self.pairs.clear();
         self.pair_slip.clear();
-        let mut k = 0;
-        for &p in &self.scratch_pairs {
-            while k < self.old_pairs.len() && self.old_pairs[k] < p {
-                k += 1;
-            }
-            let slip = if k < self.old_pairs.len() && self.old_pairs[k] == p {
-                self.old_slip[k]
+        let (old, new) = (&self.old_pairs, &self.scratch_pairs);
+        let (mut i, mut j) = (0, 0);
+        while i < old.len() || j < new.len() {
+            let take_old = j == new.len() || (i < old.len() && old[i] <= new[j]);
+            if take_old {
+                let same = j < new.len() && old[i] == new[j];
+                if keep || same {
+                    self.pairs.push(old[i]);
+                    self.pair_slip.push(self.old_slip[i]);
+                }
+                j += same as usize;
+                i += 1;
             } else {
-                0.0
-            };
-            self.pairs.push(p);
-            self.pair_slip.push(slip);
+                self.pairs.push(new[j]);
+                self.pair_slip.push(0.0);
+                j += 1;
+            }
         }
         // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
         let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
@@ -349,20 +481,13 @@ impl ContactSystem {
             self.old_pairs.reserve_exact(live - self.old_pairs.len());
             self.old_slip.reserve_exact(live - self.old_slip.len());
         }
-        for &t in &self.candidates {
-            for n in FdemMesh::tri_nodes(t as usize) {
-                self.x_search[n] = x[n];
-                self.y_search[n] = y[n];
-            }
-        }
-        self.needs_search = false;
-        self.searches += 1;
     }
 
-    /// Whether some candidate node has moved more than the skin since the last search.
+    /// Whether the node of some listed candidate (one with a circle; those added since get
+    /// theirs in the next update) has moved more than the skin from its reference.
     fn moved_beyond_skin(&self, x: &[f64], y: &[f64]) -> bool {
         let s2 = self.params.skin_m * self.params.skin_m;
-        self.candidates.iter().any(|&t| {
+        self.candidates[..self.circles.r.len()].iter().any(|&t| {
             FdemMesh::tri_nodes(t as usize).into_iter().any(|n| {
                 let (dx, dy) = (x[n] - self.x_search[n], y[n] - self.y_search[n]);
                 dx * dx + dy * dy > s2
@@ -388,45 +513,78 @@ impl ContactSystem {
         if self.needs_search || self.moved_beyond_skin(x, y) {
             self.search(x, y);
             step.searched = true;
+        } else if !self.dirty.is_empty() {
+            if !self.update(x, y) {
+                self.search(x, y);
+            }
+            step.searched = true;
         }
         let p = self.params;
         step.pairs = self.pairs.len();
-        // Pairs are evaluated in parallel chunks into a reused buffer, then scattered serially
-        // in pair order: the result does not depend on the thread count.
+        // Most listed pairs are idle (3 % touched in the granite UCS run): a pass over the
+        // candidates' boxes and the pair list picks the pairs whose boxes overlap, and only
+        // those run the narrow phase. An idle pair carries no force and loses its stored slip,
+        // as `pair_step` would decide from the same boxes.
+        for &t in &self.candidates {
+            let c = Self::corners(x, y, t as usize);
+            self.boxes[t as usize] = [
+                c[0][0].min(c[1][0]).min(c[2][0]),
+                c[0][0].max(c[1][0]).max(c[2][0]),
+                c[0][1].min(c[1][1]).min(c[2][1]),
+                c[0][1].max(c[1][1]).max(c[2][1]),
+            ];
+        }
+        self.live.clear();
+        self.live_slip.clear();
+        for (k, &(a, b)) in self.pairs.iter().enumerate() {
+            let (ba, bb) = (&self.boxes[a as usize], &self.boxes[b as usize]);
+            if ba[0] <= bb[1] && bb[0] <= ba[1] && ba[2] <= bb[3] && bb[2] <= ba[3] {
+                self.live.push(k as u32);
+                self.live_slip.push(self.pair_slip[k]);
+            } else {
+                self.pair_slip[k] = 0.0;
+            }
+        }
+        // Live pairs are evaluated in parallel chunks into a reused buffer, then scattered
+        // serially in pair order: the result does not depend on the thread count.
         if self.results.len() < CHUNK {
             self.results.resize(CHUNK, PairResult::default());
         }
         let mut start = 0;
-        while start < self.pairs.len() {
-            let end = (start + CHUNK).min(self.pairs.len());
+        while start < self.live.len() {
+            let end = (start + CHUNK).min(self.live.len());
             let results = &mut self.results[..end - start];
-            let pairs = &self.pairs[start..end];
-            let slips = &mut self.pair_slip[start..end];
-            let work = |((r, &(a, b)), slip): ((&mut PairResult, &(u32, u32)), &mut f64)| {
+            let live = &self.live[start..end];
+            let slips = &mut self.live_slip[start..end];
+            let pairs = &self.pairs;
+            let work = |((r, &k), slip): ((&mut PairResult, &u32), &mut f64)| {
+                let (a, b) = pairs[k as usize];
                 *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
             };
-            if pairs.len() < PARALLEL_MIN {
+            if live.len() < PARALLEL_MIN {
                 // Too little work to be worth waking the pool (same function, same bits).
                 results
                     .iter_mut()
-                    .zip(pairs)
+                    .zip(live)
                     .zip(slips.iter_mut())
                     .for_each(work);
             } else {
                 results
                     .par_iter_mut()
-                    .zip(pairs.par_iter())
+                    .zip(live.par_iter())
                     .zip(slips.par_iter_mut())
                     .with_min_len(128)
                     .for_each(work);
             }
-            for (r, &(a, b)) in results.iter().zip(pairs) {
+            for ((r, &k), &slip) in results.iter().zip(live).zip(slips.iter()) {
+                self.pair_slip[k as usize] = slip;
                 if !r.touching {
                     continue;
                 }
                 step.touching += 1;
                 step.contact_energy_j += r.energy_j;
                 step.friction_dissipated_j += r.dissipated_j;
+                let (a, b) = self.pairs[k as usize];
                 let (a, b) = (a as usize, b as usize);
                 for i in 0..3 {
                     fx[3 * a + i] += r.fa[i][0];

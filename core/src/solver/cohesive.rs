@@ -151,6 +151,65 @@ pub(crate) struct SofteningState {
     pub mode_ii_ratio: f64,
 }
 
+/// The histories of the joints that have passed their peak, in joint order.
+///
+/// Only these joints need a history, and they are sparse among all joints (a third at most in
+/// the granite UCS run), so a history per joint made every softening joint a scattered load
+/// that missed the cache (perf: an eighth of the cohesive kernel waited on it). Kept dense and
+/// sorted, the kernel walks it as one stream next to the joints. Broken joints leave it once
+/// their break has been recorded.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SofteningPool {
+    /// Joint of each history, ascending.
+    pub joint: Vec<u32>,
+    /// The histories.
+    pub state: Vec<SofteningState>,
+    spare_joint: Vec<u32>,
+    spare_state: Vec<SofteningState>,
+}
+
+impl SofteningPool {
+    /// The history of joint `c`, if it has one.
+    pub fn get(&self, c: usize) -> Option<&SofteningState> {
+        let k = self.joint.binary_search(&(c as u32)).ok()?;
+        Some(&self.state[k])
+    }
+
+    /// Drops the histories of joints whose `status` is [`BROKEN`] and merges in `arrivals`
+    /// (joints that passed their peak this step, each chunk's list in joint order, the chunks
+    /// in order).
+    pub fn update(&mut self, status: &[u8], arrivals: &[Vec<(u32, SofteningState)>]) {
+        self.spare_joint.clear();
+        self.spare_state.clear();
+        let mut new = arrivals.iter().flatten().peekable();
+        for (&j, st) in self.joint.iter().zip(&self.state) {
+            while let Some(&&(a, ref sa)) = new.peek().filter(|e| e.0 < j) {
+                self.spare_joint.push(a);
+                self.spare_state.push(*sa);
+                new.next();
+            }
+            if status[j as usize] != BROKEN {
+                self.spare_joint.push(j);
+                self.spare_state.push(*st);
+            }
+        }
+        for &(a, ref sa) in new {
+            self.spare_joint.push(a);
+            self.spare_state.push(*sa);
+        }
+        std::mem::swap(&mut self.joint, &mut self.spare_joint);
+        std::mem::swap(&mut self.state, &mut self.spare_state);
+    }
+}
+
+/// The part of the [`SofteningPool`] that one chunk of joints owns.
+pub(crate) struct PoolChunk<'a> {
+    /// Joint of each history (global index), ascending.
+    pub joint: &'a [u32],
+    /// The histories.
+    pub state: &'a mut [SofteningState],
+}
+
 /// Result at one integration point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PointLaw {
@@ -303,16 +362,22 @@ pub(crate) struct CohesiveSums {
     pub stored: f64,
     /// Joints that broke this step.
     pub newly_broken: usize,
+    /// Joints whose break was recorded last step and whose history can now go.
+    pub retired: usize,
 }
 
-/// The cohesive kernel over one chunk of elements: nodal forces `[AP, AQ, BP, BQ] × (x, y)` (N)
-/// into `force`, damage and status updated in place.
+/// The cohesive kernel over one chunk of elements, the first of which is joint `first`: nodal
+/// forces `[AP, AQ, BP, BQ] × (x, y)` (N) into `force`, damage and status updated in place, the
+/// histories of softening joints in `soft`, those of joints that passed their peak this step
+/// pushed to `arrivals` in joint order.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cohesive_chunk(
     consts: &[CohesiveConst],
     laws: &[LawConst],
     status: &mut [u8],
-    soft: &mut [SofteningState],
+    first: usize,
+    soft: PoolChunk<'_>,
+    arrivals: &mut Vec<(u32, SofteningState)>,
     force: &mut [[f64; 8]],
     x: &[f64],
     y: &[f64],
@@ -320,6 +385,8 @@ pub(crate) fn cohesive_chunk(
     want_energy: bool,
 ) -> CohesiveSums {
     let mut sums = CohesiveSums::default();
+    // Next history in `soft` (joints and histories advance together).
+    let mut cursor = 0;
     // Blocks of joints: their mid-line lengths first, then one square root and division each in
     // a loop with no other work, so the long-latency operations of neighbouring joints overlap
     // (perf showed a fifth of this kernel waiting on one joint's sqrt → div chain).
@@ -345,6 +412,7 @@ pub(crate) fn cohesive_chunk(
                 if status[i] == JUST_BROKEN {
                     // Recorded by the solver last step; from now on it carries nothing.
                     status[i] = BROKEN;
+                    sums.retired += 1;
                 }
                 continue;
             }
@@ -374,7 +442,17 @@ pub(crate) fn cohesive_chunk(
                 force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
                 continue;
             }
-            let st = &mut soft[i];
+            let was_elastic = status[i] == ELASTIC;
+            let mut fresh = SofteningState::default();
+            let st = if was_elastic {
+                &mut fresh
+            } else {
+                while (soft.joint[cursor] as usize) < first + i {
+                    cursor += 1;
+                }
+                debug_assert_eq!(soft.joint[cursor] as usize, first + i);
+                &mut soft.state[cursor]
+            };
             let (dmax_in, z_in) = if status[i] == SOFTENING {
                 (st.dmax, st.z)
             } else {
@@ -422,8 +500,14 @@ pub(crate) fn cohesive_chunk(
                     status[i] = JUST_BROKEN;
                     sums.newly_broken += 1;
                     force[i] = [0.0; 8];
+                    if was_elastic {
+                        arrivals.push(((first + i) as u32, fresh));
+                    }
                     continue;
                 }
+            }
+            if was_elastic && status[i] == SOFTENING {
+                arrivals.push(((first + i) as u32, fresh));
             }
             if want_energy {
                 let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();

@@ -59,7 +59,7 @@ pub use params::{CohesiveLaw, Materials, PhaseMaterial, SolverParams};
 pub use time_step::TimeStepInfo;
 pub use triangle::TriangleConst;
 
-use cohesive::{CohesiveConst, CohesiveSums, LawConst, SofteningState};
+use cohesive::{CohesiveConst, CohesiveSums, LawConst, SofteningPool, SofteningState};
 
 /// Triangles per parallel chunk (fixed: chunking defines the order of float sums).
 const TRI_CHUNK: usize = 512;
@@ -243,7 +243,9 @@ pub struct Solver {
     coh: Vec<CohesiveConst>,
     laws: Vec<LawConst>,
     coh_status: Vec<u8>,
-    coh_soft: Vec<SofteningState>,
+    coh_soft: SofteningPool,
+    /// Per cohesive chunk: the joints that passed their peak this step (reused).
+    coh_arrivals: Vec<Vec<(u32, SofteningState)>>,
     coh_force: Vec<[f64; 8]>,
     /// CSR: joint force slots (4·element + corner) acting on each node, in element order.
     node_coh_start: Vec<u32>,
@@ -436,7 +438,8 @@ impl Solver {
             coh,
             laws,
             coh_status: vec![cohesive::ELASTIC; nc],
-            coh_soft: vec![SofteningState::default(); nc],
+            coh_soft: SofteningPool::default(),
+            coh_arrivals: vec![Vec::new(); nc.div_ceil(COH_CHUNK)],
             coh_force: vec![[0.0; 8]; nc],
             node_coh_start: count,
             node_coh_slot: slots,
@@ -558,13 +561,19 @@ impl Solver {
             }
         }
         let mut status = vec![cohesive::ELASTIC; self.coh.len()];
-        let mut soft = vec![SofteningState::default(); self.coh.len()];
         let mut force = vec![[0.0; 8]; self.coh.len()];
+        // Fracture off: no joint passes a peak, so no history is read or made.
+        let no_history = cohesive::PoolChunk {
+            joint: &[],
+            state: &mut [],
+        };
         cohesive::cohesive_chunk(
             &self.coh,
             &self.laws,
             &mut status,
-            &mut soft,
+            0,
+            no_history,
+            &mut Vec::new(),
             &mut force,
             x,
             y,
@@ -757,13 +766,42 @@ impl Solver {
     fn cohesive_stage(&mut self, want_energy: bool) -> CohesiveSums {
         let (x, y, laws) = (&self.x, &self.y, &self.laws);
         let fracture = self.params.fracture;
+        // Each chunk's share of the softening pool (the pool is in joint order).
+        let mut pool = Vec::with_capacity(self.coh_arrivals.len());
+        let (mut joints, mut states) = (&self.coh_soft.joint[..], &mut self.coh_soft.state[..]);
+        for chunk in 0..self.coh_arrivals.len() {
+            let end = joints.partition_point(|&j| (j as usize) < (chunk + 1) * COH_CHUNK);
+            let (j_here, j_rest) = joints.split_at(end);
+            let (s_here, s_rest) = std::mem::take(&mut states).split_at_mut(end);
+            pool.push(cohesive::PoolChunk {
+                joint: j_here,
+                state: s_here,
+            });
+            (joints, states) = (j_rest, s_rest);
+        }
         self.coh
             .par_chunks(COH_CHUNK)
             .zip(self.coh_status.par_chunks_mut(COH_CHUNK))
-            .zip(self.coh_soft.par_chunks_mut(COH_CHUNK))
+            .zip(pool)
+            .zip(self.coh_arrivals.par_iter_mut())
             .zip(self.coh_force.par_chunks_mut(COH_CHUNK))
-            .map(|(((k, st), so), f)| {
-                cohesive::cohesive_chunk(k, laws, st, so, f, x, y, fracture, want_energy)
+            .enumerate()
+            .map(|(chunk, ((((k, st), so), arr), f))| {
+                arr.clear();
+                let first = chunk * COH_CHUNK;
+                cohesive::cohesive_chunk(
+                    k,
+                    laws,
+                    st,
+                    first,
+                    so,
+                    arr,
+                    f,
+                    x,
+                    y,
+                    fracture,
+                    want_energy,
+                )
             })
             .collect_into_vec(&mut self.scratch_coh);
         let mut total = CohesiveSums::default();
@@ -771,6 +809,10 @@ impl Solver {
             total.dissipated += s.dissipated;
             total.stored += s.stored;
             total.newly_broken += s.newly_broken;
+            total.retired += s.retired;
+        }
+        if total.retired > 0 || self.coh_arrivals.iter().any(|a| !a.is_empty()) {
+            self.coh_soft.update(&self.coh_status, &self.coh_arrivals);
         }
         total
     }
@@ -946,7 +988,10 @@ impl Solver {
             if self.coh_status[c] != cohesive::JUST_BROKEN {
                 continue;
             }
-            let st = &self.coh_soft[c];
+            let st = self
+                .coh_soft
+                .get(c)
+                .expect("a joint that broke has a history");
             self.broken.push(BrokenJoint {
                 cohesive: c as u32,
                 kind: self.mesh.coh_kind[c],
@@ -1127,7 +1172,10 @@ impl Solver {
     pub fn damage(&self, cohesive: usize) -> f64 {
         match self.coh_status[cohesive] {
             cohesive::ELASTIC => 0.0,
-            cohesive::SOFTENING => self.coh_soft[cohesive]
+            cohesive::SOFTENING => self
+                .coh_soft
+                .get(cohesive)
+                .expect("a softening joint has a history")
                 .dmax
                 .iter()
                 .copied()

@@ -246,10 +246,11 @@ pub struct Solver {
     coh_soft: SofteningPool,
     /// Per cohesive chunk: the joints that passed their peak this step (reused).
     coh_arrivals: Vec<Vec<(u32, SofteningState)>>,
+    /// Joint nodal forces, one row per joint and a zero row after them.
     coh_force: Vec<[f64; 8]>,
-    /// CSR: joint force slots (4·element + corner) acting on each node, in element order.
-    node_coh_start: Vec<u32>,
-    node_coh_slot: Vec<u32>,
+    /// The two joint forces on each node: their x components' indices in the flattened
+    /// `coh_force` (y follows), in element order, the zero row where a node has fewer joints.
+    node_coh: Vec<[u32; 2]>,
 
     step: u64,
     time_s: f64,
@@ -392,22 +393,22 @@ impl Solver {
             )));
         }
 
-        // Node → joint force slots, in element order (the gather order is fixed).
-        let mut count = vec![0u32; n + 1];
-        for c in &coh {
-            for &node in &c.nodes {
-                count[node as usize + 1] += 1;
-            }
-        }
-        for i in 0..n {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let mut slots = vec![0u32; count[n] as usize];
+        // Node → its two joint force slots, in element order (the gather order is fixed): a
+        // node lies on two edges of its triangle, each with at most one joint. A missing joint
+        // points at the zero row after the last joint's.
+        let zero_row = (8 * coh.len()) as u32;
+        let mut node_coh = vec![[zero_row; 2]; n];
+        let mut filled = vec![0u8; n];
         for (ci, c) in coh.iter().enumerate() {
             for (j, &node) in c.nodes.iter().enumerate() {
-                slots[fill[node as usize] as usize] = 4 * ci as u32 + j as u32;
-                fill[node as usize] += 1;
+                let f = &mut filled[node as usize];
+                if *f == 2 {
+                    return Err(SolverError::InvalidMesh(format!(
+                        "node {node} is on more than two joints (cohesive element {ci})"
+                    )));
+                }
+                node_coh[node as usize][*f as usize] = (8 * ci + 2 * j) as u32;
+                *f += 1;
             }
         }
 
@@ -440,9 +441,8 @@ impl Solver {
             coh_status: vec![cohesive::ELASTIC; nc],
             coh_soft: SofteningPool::default(),
             coh_arrivals: vec![Vec::new(); nc.div_ceil(COH_CHUNK)],
-            coh_force: vec![[0.0; 8]; nc],
-            node_coh_start: count,
-            node_coh_slot: slots,
+            coh_force: vec![[0.0; 8]; nc + 1],
+            node_coh,
             step: 0,
             time_s: 0.0,
             loads: Loads::default(),
@@ -784,7 +784,7 @@ impl Solver {
             .zip(self.coh_status.par_chunks_mut(COH_CHUNK))
             .zip(pool)
             .zip(self.coh_arrivals.par_iter_mut())
-            .zip(self.coh_force.par_chunks_mut(COH_CHUNK))
+            .zip(self.coh_force[..self.coh.len()].par_chunks_mut(COH_CHUNK))
             .enumerate()
             .map(|(chunk, ((((k, st), so), arr), f))| {
                 arr.clear();
@@ -820,8 +820,7 @@ impl Solver {
     /// Triangle forces into the nodes they own, plus the joint forces on those nodes.
     fn triangle_stage(&mut self, want_energy: bool) -> f64 {
         let (x, y, vx, vy) = (&self.x, &self.y, &self.vx, &self.vy);
-        let (tri, cf) = (&self.tri, &self.coh_force);
-        let (start, slot) = (&self.node_coh_start, &self.node_coh_slot);
+        let (tri, cf, node_coh) = (&self.tri, self.coh_force.as_flattened(), &self.node_coh);
         self.fx
             .par_chunks_mut(3 * TRI_CHUNK)
             .zip(self.fy.par_chunks_mut(3 * TRI_CHUNK))
@@ -842,12 +841,9 @@ impl Solver {
                     );
                     for k in 0..3 {
                         let node = n0 + k;
-                        let (mut gx, mut gy) = (r.fx[k], r.fy[k]);
-                        for &s in &slot[start[node] as usize..start[node + 1] as usize] {
-                            let (c, j) = ((s / 4) as usize, 2 * (s % 4) as usize);
-                            gx += cf[c][j];
-                            gy += cf[c][j + 1];
-                        }
+                        let [a, b] = node_coh[node].map(|i| i as usize);
+                        let gx = r.fx[k] + cf[a] + cf[b];
+                        let gy = r.fy[k] + cf[a + 1] + cf[b + 1];
                         fx[3 * lt + k] = gx;
                         fy[3 * lt + k] = gy;
                         fvx[3 * lt + k] = r.fvx[k];

@@ -31,9 +31,19 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// CPU seconds this process has used: (all threads, SQLite connection threads). Linux
-/// `/proc`; `None` elsewhere. Ticks are USER_HZ (100 per second).
-fn cpu_seconds() -> Option<(f64, f64)> {
+/// CPU seconds this process has used, by where they went. Linux `/proc`; `None` elsewhere.
+/// Ticks are USER_HZ (100 per second).
+#[derive(Debug, Clone, Copy)]
+struct Cpu {
+    /// All threads.
+    total: f64,
+    /// SQLite connection threads (sqlx's `sqlx-sqlite-worker-N`).
+    sqlite: f64,
+    /// The server's own runtime threads (`gf-server`): HTTP, JSON, the queue's Rust side.
+    server: f64,
+}
+
+fn cpu_seconds() -> Option<Cpu> {
     // Fields after the parenthesised thread name: state is the 1st, utime the 12th, stime the 13th.
     fn times(stat: &str) -> Option<(String, f64)> {
         let (head, rest) = stat.rsplit_once(')')?;
@@ -43,16 +53,38 @@ fn cpu_seconds() -> Option<(f64, f64)> {
         Some((name, ticks / 100.0))
     }
     let total = times(&std::fs::read_to_string("/proc/self/stat").ok()?)?.1;
-    let mut sqlite = 0.0;
+    let (mut sqlite, mut server) = (0.0, 0.0);
     for task in std::fs::read_dir("/proc/self/task").ok()? {
         let stat = std::fs::read_to_string(task.ok()?.path().join("stat")).ok()?;
-        if let Some((name, t)) = times(&stat)
-            && name.starts_with("sqlx-sqlite")
-        {
-            sqlite += t;
+        if let Some((name, t)) = times(&stat) {
+            if name.starts_with("sqlx-sqlite") {
+                sqlite += t;
+            } else if name.starts_with(SERVER_THREADS) {
+                server += t;
+            }
         }
     }
-    Some((total, sqlite))
+    Some(Cpu {
+        total,
+        sqlite,
+        server,
+    })
+}
+
+/// Thread name of the server's runtime (the clients run on the main runtime).
+const SERVER_THREADS: &str = "gf-server";
+
+/// The runtime the benchmarked servers run on: two worker threads, like the clients'.
+fn server_runtime() -> &'static tokio::runtime::Runtime {
+    static RT: std::sync::OnceLock<tokio::runtime::Runtime> = std::sync::OnceLock::new();
+    RT.get_or_init(|| {
+        tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name(SERVER_THREADS)
+            .enable_all()
+            .build()
+            .unwrap()
+    })
 }
 
 /// One HTTP run: pairs per second, and where the CPU went.
@@ -60,6 +92,8 @@ struct Run {
     rate: f64,
     /// CPU µs per pair, whole process (server, clients, SQLite).
     cpu_us: f64,
+    /// Of which the server's: its runtime threads and the SQLite connection threads.
+    server_us: f64,
     /// Of which in the SQLite connection threads.
     sqlite_us: f64,
     /// Cores busy on average (CPU seconds / wall seconds).
@@ -78,7 +112,7 @@ fn counter(metrics: &str, name: &str) -> f64 {
 
 /// Pairs per second for `clients` concurrent claim → result loops over `jobs` jobs.
 async fn pairs_per_second(clients: usize, jobs: usize) -> Run {
-    let s = Arc::new(TestServer::start(|_| {}).await);
+    let s = Arc::new(TestServer::start_on(server_runtime().handle(), |_| {}).await);
     let points = 100;
     let values: Vec<f64> = (0..points).map(|i| 2.0 + i as f64 * 0.05).collect();
     s.submit(&json!({
@@ -120,13 +154,19 @@ async fn pairs_per_second(clients: usize, jobs: usize) -> Run {
     let (batches1, ops1) = metrics(s.clone()).await;
     assert_eq!(done, jobs / points * points);
     Arc::try_unwrap(s).ok().unwrap().stop().await;
-    let ((total, sqlite), n) = match (cpu0, cpu1) {
-        (Some((t0, s0)), Some((t1, s1))) => ((t1 - t0, s1 - s0), done as f64),
-        _ => ((f64::NAN, f64::NAN), done as f64),
+    let n = done as f64;
+    let (total, server, sqlite) = match (cpu0, cpu1) {
+        (Some(a), Some(b)) => (
+            b.total - a.total,
+            b.server + b.sqlite - a.server - a.sqlite,
+            b.sqlite - a.sqlite,
+        ),
+        _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     Run {
         rate: n / secs,
         cpu_us: total / n * 1e6,
+        server_us: server / n * 1e6,
         sqlite_us: sqlite / n * 1e6,
         cores: total / secs,
         batch: (ops1 - ops0) / (batches1 - batches0).max(1.0),
@@ -135,7 +175,7 @@ async fn pairs_per_second(clients: usize, jobs: usize) -> Run {
 
 /// Heartbeats per second: `clients` leases, each heartbeated `per_client` times in a loop.
 async fn heartbeats_per_second(clients: usize, per_client: usize) -> f64 {
-    let s = Arc::new(TestServer::start(|_| {}).await);
+    let s = Arc::new(TestServer::start_on(server_runtime().handle(), |_| {}).await);
     s.submit(&json!({"name": "hb", "scene": granite(), "realizations": clients, "seed": 1}))
         .await;
     let mut leases = Vec::new();
@@ -288,20 +328,27 @@ async fn main() {
     );
     println!();
     println!(
-        "| clients | jobs per run | claim+result pairs/s (median of {runs}) | CPU µs/pair | of which SQLite thread | cores busy | ops per commit |"
+        "| clients | jobs per run | claim+result pairs/s (median of {runs}) | CPU µs/pair | of which server | of which SQLite thread | cores busy | ops per commit |"
     );
     println!(
-        "|--------:|-------------:|---------------------------------:|------------:|-------------:|-----------:|---------------:|"
+        "|--------:|-------------:|---------------------------------:|------------:|----------------:|-------------:|-----------:|---------------:|"
     );
     let mut at64 = 0.0;
     // GRAINFRAC_BENCH_ONLY_STATS=1 skips the throughput part.
-    let http_sizes: &[(usize, usize)] = if std::env::var_os("GRAINFRAC_BENCH_ONLY_STATS").is_some()
-    {
-        &[]
-    } else {
-        &[(1, 3_000), (16, 10_000), (64, 20_000)]
-    };
-    for &(clients, jobs) in http_sizes {
+    // GRAINFRAC_BENCH_CLIENTS=64 (a comma-separated list) runs only those rows.
+    let only: Option<Vec<usize>> = std::env::var("GRAINFRAC_BENCH_CLIENTS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|c| c.trim().parse().ok()).collect());
+    let http_sizes: Vec<(usize, usize)> =
+        if std::env::var_os("GRAINFRAC_BENCH_ONLY_STATS").is_some() {
+            vec![]
+        } else {
+            [(1, 3_000), (16, 10_000), (64, 20_000)]
+                .into_iter()
+                .filter(|(c, _)| only.as_ref().is_none_or(|o| o.contains(c)))
+                .collect()
+        };
+    for &(clients, jobs) in &http_sizes {
         let mut all = Vec::new();
         for _ in 0..runs {
             all.push(pairs_per_second(clients, jobs).await);
@@ -312,8 +359,9 @@ async fn main() {
             at64 = m;
         }
         println!(
-            "| {clients:>7} | {jobs:>12} | {m:>32.0} | {:>11.0} | {:>12.0} | {:>10.2} | {:>14.1} |",
+            "| {clients:>7} | {jobs:>12} | {m:>32.0} | {:>11.0} | {:>15.0} | {:>12.0} | {:>10.2} | {:>14.1} |",
             med(|r| r.cpu_us),
+            med(|r| r.server_us),
             med(|r| r.sqlite_us),
             med(|r| r.cores),
             med(|r| r.batch),
@@ -321,7 +369,9 @@ async fn main() {
     }
 
     let mut hb = 0.0;
-    if !http_sizes.is_empty() {
+    // The heartbeat and direct rows run with the full table only.
+    let extras = only.is_none() && !http_sizes.is_empty();
+    if extras {
         let mut rates = Vec::new();
         for _ in 0..runs {
             rates.push(heartbeats_per_second(64, 300).await);
@@ -331,7 +381,7 @@ async fn main() {
     }
 
     let mut direct = Vec::new();
-    for _ in 0..if http_sizes.is_empty() { 0 } else { runs } {
+    for _ in 0..if extras { runs } else { 0 } {
         direct.push(direct_pairs_per_second(5_000).await);
     }
     if !direct.is_empty() {
@@ -342,6 +392,9 @@ async fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1_000_000);
+    if total == 0 {
+        return;
+    }
     let points = 1_000.min(total);
     let realizations = (total / points) as u32;
     let dir = tempfile::tempdir().unwrap();
@@ -409,20 +462,26 @@ async fn main() {
         "(warm: the server caches a sweep's statistics until its next result; a cache hit is an Arc clone)"
     );
 
-    println!();
-    println!(
-        "Workers one server sustains at 64 clients: {at64:.0} claim+result pairs/s and {hb:.0} \
-         heartbeats/s. Each job costs one claim, one result and a heartbeat every lease/3 = 20 s \
-         (the worker's default with the server's 60 s lease; the first comes 20 s into a job), \
-         so a job of T seconds sends h = floor(T/20) heartbeats and W workers need W/T pairs/s \
-         and W·h/T heartbeats/s: W = T / (1/pairs + h/heartbeats)."
-    );
-    println!("| seconds per job | heartbeats per job | workers at 100 % of capacity | at 50 % |");
-    println!("|----------------:|-------------------:|-----------------------------:|--------:|");
-    for t in [10.0f64, 60.0] {
-        let h = (t / 20.0).floor();
-        let w = t / (1.0 / at64 + h / hb);
-        println!("| {t:>15.0} | {h:>18.0} | {w:>28.0} | {:>7.0} |", w / 2.0);
+    if extras {
+        println!();
+        println!(
+            "Workers one server sustains at 64 clients: {at64:.0} claim+result pairs/s and {hb:.0} \
+             heartbeats/s. Each job costs one claim, one result and a heartbeat every lease/3 = 20 s \
+             (the worker's default with the server's 60 s lease; the first comes 20 s into a job), \
+             so a job of T seconds sends h = floor(T/20) heartbeats and W workers need W/T pairs/s \
+             and W·h/T heartbeats/s: W = T / (1/pairs + h/heartbeats)."
+        );
+        println!(
+            "| seconds per job | heartbeats per job | workers at 100 % of capacity | at 50 % |"
+        );
+        println!(
+            "|----------------:|-------------------:|-----------------------------:|--------:|"
+        );
+        for t in [10.0f64, 60.0] {
+            let h = (t / 20.0).floor();
+            let w = t / (1.0 / at64 + h / hb);
+            println!("| {t:>15.0} | {h:>18.0} | {w:>28.0} | {:>7.0} |", w / 2.0);
+        }
     }
     db.close().await;
 }

@@ -22,14 +22,25 @@ pub struct TestServer {
 impl TestServer {
     /// Start with the defaults, changed by `tweak`.
     pub async fn start(tweak: impl FnOnce(&mut Config)) -> TestServer {
+        TestServer::start_on(&tokio::runtime::Handle::current(), tweak).await
+    }
+
+    /// Start with the defaults, changed by `tweak`, the server running on `rt` (the benchmark
+    /// gives the server its own runtime so that its CPU time can be told from the clients').
+    pub async fn start_on(
+        rt: &tokio::runtime::Handle,
+        tweak: impl FnOnce(&mut Config),
+    ) -> TestServer {
         let dir = tempfile::tempdir().unwrap();
         let mut config = Config::with_db(dir.path().join("test.sqlite"));
         config.reap_interval_s = 0.05;
         tweak(&mut config);
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        listener.set_nonblocking(true).unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
         let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-        let task = tokio::spawn(async move {
+        let task = rt.spawn(async move {
+            let listener = tokio::net::TcpListener::from_std(listener).unwrap();
             grainfrac_server::serve(config, listener, async {
                 let _ = rx.await;
             })

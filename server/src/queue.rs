@@ -178,10 +178,8 @@ pub enum Completed {
     WrongJob(u64, u64),
 }
 
-/// Store the result of a valid lease and mark the job succeeded: three statements (the fenced
-/// UPDATE, the result row, the point's aggregates), or one UPDATE and one read when the post is
-/// refused, a repeat, or not this job's (then nothing is changed). The caller runs it in a
-/// transaction or savepoint, so an error part-way leaves nothing behind.
+/// Store the result of a valid lease and mark the job succeeded: [`complete_with_specimen`]
+/// without a picture.
 pub async fn complete(
     conn: &mut SqliteConnection,
     job: i64,
@@ -191,54 +189,136 @@ pub async fn complete(
     curve: Option<&str>,
     now: i64,
 ) -> Result<Result<Completed, Refusal>, sqlx::Error> {
+    complete_with_specimen(conn, job, token, summary, summary_json, curve, None, now).await
+}
+
+/// The fenced UPDATE that marks a job succeeded, the first statement of [`STORE_RESULT`].
+/// It matches only a valid lease of this job whose summary is this job's (seed, realization).
+///
+/// Parameters of the three statements (one argument list; see [`STORE_RESULT`] for why in this
+/// order): ?1–?3 the peak stress, E and ν as little-endian f64 bytes, ?4 job, ?5 now, ?6 lease
+/// token, ?7 realization, ?8 seed, ?9–?32 the results row's scalars in column order, ?33 the
+/// summary JSON, ?34 the curve.
+const MARK_SUCCEEDED: &str =
+    "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?5, updated_at = ?5,
+        lease_expires_at = NULL
+ WHERE id = ?4 AND state = 'running' AND lease_token = ?6 AND lease_expires_at > ?5
+       AND realization = ?7
+       AND (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) = ?8
+ RETURNING sweep_id;";
+
+/// The results row, from the job row that the UPDATE before it just marked succeeded:
+/// `changes() = 1` holds only right after that UPDATE touched the job (SQLite sets it when a
+/// statement completes), so a refused post inserts nothing.
+const INSERT_RESULT: &str = "
+INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
+     peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
+     crack_initiation_mpa, crack_damage_mpa,
+     intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+     homophase_mode_i, homophase_mode_ii, homophase_mixed,
+     interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
+     grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
+     energy_balance_error, stopped_because, created_at, summary, curve)
+ SELECT id, sweep_id, point_id, ?8, ?7, attempt, worker, ?9, ?10, ?11, ?12, ?13, ?14,
+     ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32,
+     ?5, ?33, ?34
+ FROM jobs WHERE id = ?4 AND changes() = 1;";
+
+/// Fold the results row just inserted into its point's running aggregates (one UPSERT; nothing
+/// when the statement before it inserted no row). Values are appended as little-endian f64
+/// bytes; `||` joins the bytes as text and the CAST keeps them a BLOB.
+const ADD_TO_POINT_STATS: &str = "
+INSERT INTO point_stats (point_id, sweep_id, n,
+     peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
+     nu_sum, nu_sum_sq, nu_min, nu_max,
+     intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+     homophase_mode_i, homophase_mode_ii, homophase_mixed,
+     interphase_mode_i, interphase_mode_ii, interphase_mixed,
+     peak_values, e_values, nu_values)
+ SELECT point_id, sweep_id, 1,
+     peak_stress_mpa, peak_stress_mpa * peak_stress_mpa, peak_stress_mpa, peak_stress_mpa,
+     youngs_modulus_gpa, youngs_modulus_gpa * youngs_modulus_gpa, youngs_modulus_gpa,
+     youngs_modulus_gpa,
+     poisson_ratio, poisson_ratio * poisson_ratio, poisson_ratio, poisson_ratio,
+     intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+     homophase_mode_i, homophase_mode_ii, homophase_mixed,
+     interphase_mode_i, interphase_mode_ii, interphase_mixed, ?1, ?2, ?3
+ FROM results WHERE job_id = ?4 AND changes() = 1
+ ON CONFLICT (point_id) DO UPDATE SET
+     n = n + 1,
+     peak_sum = peak_sum + excluded.peak_sum,
+     peak_sum_sq = peak_sum_sq + excluded.peak_sum_sq,
+     peak_min = MIN(peak_min, excluded.peak_min),
+     peak_max = MAX(peak_max, excluded.peak_max),
+     e_sum = e_sum + excluded.e_sum,
+     e_sum_sq = e_sum_sq + excluded.e_sum_sq,
+     e_min = MIN(e_min, excluded.e_min),
+     e_max = MAX(e_max, excluded.e_max),
+     nu_sum = nu_sum + excluded.nu_sum,
+     nu_sum_sq = nu_sum_sq + excluded.nu_sum_sq,
+     nu_min = MIN(nu_min, excluded.nu_min),
+     nu_max = MAX(nu_max, excluded.nu_max),
+     intraphase_mode_i = intraphase_mode_i + excluded.intraphase_mode_i,
+     intraphase_mode_ii = intraphase_mode_ii + excluded.intraphase_mode_ii,
+     intraphase_mixed = intraphase_mixed + excluded.intraphase_mixed,
+     homophase_mode_i = homophase_mode_i + excluded.homophase_mode_i,
+     homophase_mode_ii = homophase_mode_ii + excluded.homophase_mode_ii,
+     homophase_mixed = homophase_mixed + excluded.homophase_mixed,
+     interphase_mode_i = interphase_mode_i + excluded.interphase_mode_i,
+     interphase_mode_ii = interphase_mode_ii + excluded.interphase_mode_ii,
+     interphase_mixed = interphase_mixed + excluded.interphase_mixed,
+     peak_values = CAST(peak_values || excluded.peak_values AS BLOB),
+     e_values = CAST(e_values || excluded.e_values AS BLOB),
+     nu_values = CAST(nu_values || excluded.nu_values AS BLOB);";
+
+/// Everything a stored result writes, as one multi-statement query: one round trip to the
+/// SQLite thread instead of one per statement (each costs two thread wake-ups).
+///
+/// sqlx binds a multi-statement query from one argument list: `?N` takes argument N, but a
+/// parameter index a statement does not use (below its highest) takes the next argument of a
+/// running count over all statements, and binding stops at the first such index past the end
+/// of the list, leaving the rest NULL. Unused indices are therefore kept few and low: the
+/// aggregates use ?1–?4 with none unused, and the six unused indices of the other two
+/// statements (?1–?3 in each) stay far below the 34 arguments.
+static STORE_RESULT: std::sync::LazyLock<String> =
+    std::sync::LazyLock::new(|| [MARK_SUCCEEDED, INSERT_RESULT, ADD_TO_POINT_STATS].concat());
+
+/// Store the result of a valid lease and mark the job succeeded: the fenced UPDATE, the
+/// results row and the point's aggregates in one query ([`STORE_RESULT`]), each insert
+/// conditional on the statement before it having written its row; then the specimen picture,
+/// when given. When the UPDATE matched nothing (refused, a repeat, or not this job's) nothing is
+/// written and one read tells which. The caller runs it in a transaction, so an error part-way
+/// leaves nothing behind.
+pub async fn complete_with_specimen(
+    conn: &mut SqliteConnection,
+    job: i64,
+    token: &str,
+    summary: &Summary,
+    summary_json: &str,
+    curve: Option<&str>,
+    specimen_svg: Option<&str>,
+    now: i64,
+) -> Result<Result<Completed, Refusal>, sqlx::Error> {
     // Seeds above i64::MAX never match: sweeps refuse them.
     let (seed, realization) = (summary.seed as i64, summary.realization as i64);
-    let row = sqlx::query(
-        "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, updated_at = ?1,
-                lease_expires_at = NULL
-         WHERE id = ?2 AND state = 'running' AND lease_token = ?3 AND lease_expires_at > ?1
-               AND realization = ?4
-               AND (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) = ?5
-         RETURNING sweep_id, point_id, attempt, worker",
-    )
-    .bind(now)
-    .bind(job)
-    .bind(token)
-    .bind(realization)
-    .bind(seed)
-    .fetch_optional(&mut *conn)
-    .await?;
-    let Some(row) = row else {
-        return not_completed(conn, job, token, now).await;
-    };
-    let sweep: i64 = row.get("sweep_id");
     let c = &summary.cracks;
-    let query = sqlx::query(
-        "INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, worker,
-             peak_stress_mpa, youngs_modulus_gpa, poisson_ratio, strain_at_peak,
-             crack_initiation_mpa, crack_damage_mpa,
-             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
-             homophase_mode_i, homophase_mode_ii, homophase_mixed,
-             interphase_mode_i, interphase_mode_ii, interphase_mixed, cracks_total,
-             grains, triangles, cohesive_elements, steps, wall_s, element_steps_per_s,
-             energy_balance_error, stopped_because, created_at, summary, curve)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
-             ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34)",
-    )
-    .bind(job)
-    .bind(sweep)
-    .bind(row.get::<i64, _>("point_id"))
-    .bind(seed)
-    .bind(realization)
-    .bind(row.get::<i64, _>("attempt"))
-    .bind(row.get::<Option<String>, _>("worker"))
-    .bind(summary.peak_stress_mpa)
-    .bind(summary.youngs_modulus_gpa)
-    .bind(summary.poisson_ratio)
-    .bind(summary.strain_at_peak)
-    .bind(summary.crack_initiation_mpa)
-    .bind(summary.crack_damage_mpa);
-    bind_crack_counts(query, c)
+    let query = sqlx::query(STORE_RESULT.as_str())
+        .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
+        .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
+        .bind(summary.poisson_ratio.to_le_bytes().to_vec())
+        .bind(job)
+        .bind(now)
+        .bind(token)
+        .bind(realization)
+        .bind(seed)
+        .bind(summary.peak_stress_mpa)
+        .bind(summary.youngs_modulus_gpa)
+        .bind(summary.poisson_ratio)
+        .bind(summary.strain_at_peak)
+        .bind(summary.crack_initiation_mpa)
+        .bind(summary.crack_damage_mpa);
+    // fetch_all, not fetch_optional: the statements after the UPDATE must run to the end.
+    let rows = bind_crack_counts(query, c)
         .bind(c.total as i64)
         .bind(summary.grains as i64)
         .bind(summary.triangles as i64)
@@ -248,28 +328,21 @@ pub async fn complete(
         .bind(summary.element_steps_per_s)
         .bind(summary.energy.balance_error)
         .bind(&summary.stopped_because)
-        .bind(now)
         .bind(summary_json)
         .bind(curve)
-        .execute(&mut *conn)
+        .fetch_all(&mut *conn)
         .await?;
-    add_to_point_stats(conn, sweep, row.get("point_id"), summary).await?;
-    Ok(Ok(Completed::Stored(sweep)))
-}
-
-/// Store the specimen picture of `job` (call in the transaction that newly stored its result,
-/// after [`complete`] answered [`Completed::Stored`]).
-pub async fn insert_specimen(
-    conn: &mut SqliteConnection,
-    job: i64,
-    svg: &str,
-) -> Result<(), sqlx::Error> {
-    sqlx::query("INSERT INTO specimens (job_id, svg) VALUES (?1, ?2)")
-        .bind(job)
-        .bind(svg)
-        .execute(&mut *conn)
-        .await?;
-    Ok(())
+    let Some(row) = rows.first() else {
+        return not_completed(conn, job, token, now).await;
+    };
+    if let Some(svg) = specimen_svg {
+        sqlx::query("INSERT INTO specimens (job_id, svg) VALUES (?1, ?2)")
+            .bind(job)
+            .bind(svg)
+            .execute(&mut *conn)
+            .await?;
+    }
+    Ok(Ok(Completed::Stored(row.get("sweep_id"))))
 }
 
 /// A job's state, lease token, lease expiry (ms), realization and its sweep's seed.
@@ -316,66 +389,6 @@ fn bind_crack_counts<'q>(
         }
     }
     query
-}
-
-/// Fold one result into its point's running aggregates (one UPSERT). Values are appended as
-/// little-endian f64 bytes; `||` joins the bytes as text and the CAST keeps them a BLOB.
-async fn add_to_point_stats(
-    conn: &mut SqliteConnection,
-    sweep: i64,
-    point: i64,
-    summary: &Summary,
-) -> Result<(), sqlx::Error> {
-    let c = &summary.cracks;
-    let query = sqlx::query(
-        "INSERT INTO point_stats (point_id, sweep_id, n,
-             peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
-             nu_sum, nu_sum_sq, nu_min, nu_max,
-             intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
-             homophase_mode_i, homophase_mode_ii, homophase_mixed,
-             interphase_mode_i, interphase_mode_ii, interphase_mixed,
-             peak_values, e_values, nu_values)
-         VALUES (?1, ?2, 1, ?3, ?3 * ?3, ?3, ?3, ?4, ?4 * ?4, ?4, ?4, ?5, ?5 * ?5, ?5, ?5,
-             ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)
-         ON CONFLICT (point_id) DO UPDATE SET
-             n = n + 1,
-             peak_sum = peak_sum + excluded.peak_sum,
-             peak_sum_sq = peak_sum_sq + excluded.peak_sum_sq,
-             peak_min = MIN(peak_min, excluded.peak_min),
-             peak_max = MAX(peak_max, excluded.peak_max),
-             e_sum = e_sum + excluded.e_sum,
-             e_sum_sq = e_sum_sq + excluded.e_sum_sq,
-             e_min = MIN(e_min, excluded.e_min),
-             e_max = MAX(e_max, excluded.e_max),
-             nu_sum = nu_sum + excluded.nu_sum,
-             nu_sum_sq = nu_sum_sq + excluded.nu_sum_sq,
-             nu_min = MIN(nu_min, excluded.nu_min),
-             nu_max = MAX(nu_max, excluded.nu_max),
-             intraphase_mode_i = intraphase_mode_i + excluded.intraphase_mode_i,
-             intraphase_mode_ii = intraphase_mode_ii + excluded.intraphase_mode_ii,
-             intraphase_mixed = intraphase_mixed + excluded.intraphase_mixed,
-             homophase_mode_i = homophase_mode_i + excluded.homophase_mode_i,
-             homophase_mode_ii = homophase_mode_ii + excluded.homophase_mode_ii,
-             homophase_mixed = homophase_mixed + excluded.homophase_mixed,
-             interphase_mode_i = interphase_mode_i + excluded.interphase_mode_i,
-             interphase_mode_ii = interphase_mode_ii + excluded.interphase_mode_ii,
-             interphase_mixed = interphase_mixed + excluded.interphase_mixed,
-             peak_values = CAST(peak_values || excluded.peak_values AS BLOB),
-             e_values = CAST(e_values || excluded.e_values AS BLOB),
-             nu_values = CAST(nu_values || excluded.nu_values AS BLOB)",
-    )
-    .bind(point)
-    .bind(sweep)
-    .bind(summary.peak_stress_mpa)
-    .bind(summary.youngs_modulus_gpa)
-    .bind(summary.poisson_ratio);
-    bind_crack_counts(query, c)
-        .bind(summary.peak_stress_mpa.to_le_bytes().to_vec())
-        .bind(summary.youngs_modulus_gpa.to_le_bytes().to_vec())
-        .bind(summary.poisson_ratio.to_le_bytes().to_vec())
-        .execute(&mut *conn)
-        .await?;
-    Ok(())
 }
 
 /// Record that workers were seen: `(name, last seen, claims granted since the last flush)`.

@@ -225,9 +225,8 @@ fn check_specimen_svg(svg: &str) -> AppResult<()> {
 }
 
 /// Everything a validated result post writes, inside the writer's batch transaction:
-/// the job's state, the result row and the point's aggregates ([`queue::complete`]). Whatever
-/// else belongs to a stored result goes here too, after `complete` answered `Stored`, so it
-/// commits or vanishes with the result.
+/// the job's state, the result row, its specimen picture and the point's aggregates
+/// ([`queue::complete_with_specimen`]), so they commit or vanish together.
 async fn store_result(
     conn: &mut SqliteConnection,
     job: i64,
@@ -235,20 +234,17 @@ async fn store_result(
     summary_json: &str,
     now: i64,
 ) -> Result<Result<Completed, Refusal>, sqlx::Error> {
-    let r = queue::complete(
+    queue::complete_with_specimen(
         conn,
         job,
         &req.lease_token,
         &req.summary,
         summary_json,
         req.curve.as_deref(),
+        req.specimen_svg.as_deref(),
         now,
     )
-    .await?;
-    if let (Ok(Completed::Stored(_)), Some(svg)) = (&r, req.specimen_svg.as_deref()) {
-        queue::insert_specimen(conn, job, svg).await?;
-    }
-    Ok(r)
+    .await
 }
 
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.

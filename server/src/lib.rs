@@ -58,6 +58,9 @@ pub struct AppState {
     pub generations: Arc<Mutex<HashMap<i64, u64>>>,
     /// Workers seen since the last flush to the `workers` table: name → (last seen, claims).
     pub workers_seen: Arc<Mutex<HashMap<String, (i64, u64)>>>,
+    /// Each point's scene as JSON text cut where a job's seed and realization go, so a claim
+    /// answers without parsing and re-serialising the scene.
+    pub scene_templates: Arc<routes::jobs::SceneTemplates>,
 }
 
 impl AppState {
@@ -201,6 +204,7 @@ pub async fn serve(
         stats_cache: Arc::default(),
         generations: Arc::default(),
         workers_seen: Arc::default(),
+        scene_templates: Arc::default(),
     };
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let reaper = tokio::spawn(reaper(

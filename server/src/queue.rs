@@ -39,6 +39,8 @@ pub struct Lease {
     pub job: i64,
     /// Sweep id.
     pub sweep: i64,
+    /// Point id.
+    pub point: i64,
     /// Attempt number of this lease.
     pub attempt: u32,
     /// Fencing token.
@@ -96,7 +98,7 @@ pub async fn claim(
                 started_at = ?4, updated_at = ?4, progress = 0
          WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before <= ?4
                      ORDER BY priority DESC, id LIMIT 1)
-         RETURNING id, sweep_id, realization, attempt,
+         RETURNING id, sweep_id, point_id, realization, attempt,
                    (SELECT scene FROM points WHERE points.id = jobs.point_id) AS scene,
                    (SELECT seed FROM sweeps WHERE sweeps.id = jobs.sweep_id) AS seed",
     )
@@ -109,6 +111,7 @@ pub async fn claim(
     Ok(row.map(|row| Lease {
         job: row.get("id"),
         sweep: row.get("sweep_id"),
+        point: row.get("point_id"),
         attempt: row.get::<i64, _>("attempt") as u32,
         lease_token: token.to_string(),
         lease_expires_at: expires,

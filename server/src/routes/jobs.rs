@@ -10,6 +10,12 @@ use grainfrac_core::wire::{
     HeartbeatResponse, ResultRequest, ResultResponse,
 };
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use axum::http::HeaderValue;
+use axum::http::header::CONTENT_TYPE;
+
 use crate::AppState;
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
@@ -86,19 +92,160 @@ pub async fn claim(
     span.record("job", lease.job);
     span.record("sweep", lease.sweep);
     tracing::debug!(attempt = lease.attempt, "leased");
-    let scene = lease
-        .scene()
+    let body = state
+        .scene_templates
+        .get(lease.point, &lease.point_scene)
+        .and_then(|template| claim_body(&template, &lease, lease_s(&state)))
         .map_err(|e| AppError::Internal(format!("job {} scene: {e}", lease.job)))?;
-    Ok(Json(ClaimResponse {
+    Ok((
+        [(CONTENT_TYPE, HeaderValue::from_static("application/json"))],
+        body,
+    )
+        .into_response())
+}
+
+/// The fields of [`ClaimResponse`] before its scene, in its order.
+#[derive(serde::Serialize)]
+struct ClaimHead<'a> {
+    job: i64,
+    sweep: i64,
+    attempt: u32,
+    lease_token: &'a str,
+    lease_expires_at: String,
+    lease_s: f64,
+}
+
+/// The JSON of the [`ClaimResponse`] of `lease`, byte for byte what serialising it would give,
+/// built from the point's [`SceneTemplate`] instead of a parsed scene.
+fn claim_body(
+    template: &SceneTemplate,
+    lease: &queue::Lease,
+    lease_s: f64,
+) -> Result<Vec<u8>, serde_json::Error> {
+    let mut body = serde_json::to_vec(&ClaimHead {
         job: lease.job,
         sweep: lease.sweep,
         attempt: lease.attempt,
-        lease_token: lease.lease_token,
+        lease_token: &lease.lease_token,
         lease_expires_at: rfc3339(lease.lease_expires_at),
-        lease_s: lease_s(&state),
-        scene,
-    })
-    .into_response())
+        lease_s,
+    })?;
+    // `{…}` → `{…,"scene":SCENE}`
+    body.pop();
+    body.extend_from_slice(b",\"scene\":");
+    template.write(&mut body, lease.seed, lease.realization);
+    body.push(b'}');
+    Ok(body)
+}
+
+/// Cached [`SceneTemplate`]s by point id. Points are written once, with their sweep, and never
+/// changed or deleted, so an entry stays right; the map is emptied when it gets large.
+#[derive(Debug, Default)]
+pub struct SceneTemplates(Mutex<HashMap<i64, Arc<SceneTemplate>>>);
+
+/// Points whose templates are kept (a few kB each).
+const SCENE_TEMPLATES_KEPT: usize = 16_384;
+
+impl SceneTemplates {
+    /// The template of point `point`, whose stored scene is `stored` (built on first use).
+    pub fn get(&self, point: i64, stored: &str) -> Result<Arc<SceneTemplate>, serde_json::Error> {
+        if let Some(t) = self.0.lock().expect("scene templates lock").get(&point) {
+            return Ok(t.clone());
+        }
+        let t = Arc::new(SceneTemplate::new(stored)?);
+        let mut map = self.0.lock().expect("scene templates lock");
+        if map.len() >= SCENE_TEMPLATES_KEPT {
+            map.clear();
+        }
+        map.insert(point, t.clone());
+        Ok(t)
+    }
+}
+
+/// A point's scene as the JSON text [`queue::Lease::scene`] serialises, cut at the two places
+/// where the job's `seed` and `realization` go: built once per point by serialising the scene
+/// with two sentinel numbers and splitting at them. When a sentinel is not found exactly once
+/// (it occurs elsewhere in the scene), the template keeps the parsed scene and serialises it
+/// per claim instead.
+#[derive(Debug)]
+pub enum SceneTemplate {
+    /// Text before, between and after the two numbers; `seed_first` tells their order.
+    Cut {
+        /// The three pieces of text.
+        parts: [String; 3],
+        /// Whether the seed comes before the realization.
+        seed_first: bool,
+    },
+    /// The stored scene, parsed.
+    Parsed(serde_json::Value),
+}
+
+impl SceneTemplate {
+    const SEED: u64 = 18_446_744_073_709_551_557;
+    const REALIZATION: u64 = 18_446_744_073_709_551_533;
+
+    /// The template of the stored scene text `stored`.
+    pub fn new(stored: &str) -> Result<SceneTemplate, serde_json::Error> {
+        let mut scene: serde_json::Value = serde_json::from_str(stored)?;
+        if !scene.is_object() {
+            return Ok(SceneTemplate::Parsed(scene));
+        }
+        let original = scene.clone();
+        scene["seed"] = serde_json::Value::from(Self::SEED);
+        scene["realization"] = serde_json::Value::from(Self::REALIZATION);
+        let text = serde_json::to_string(&scene)?;
+        let (seed, real) = (Self::SEED.to_string(), Self::REALIZATION.to_string());
+        let once = |needle: &str| {
+            let mut it = text.match_indices(needle);
+            match (it.next(), it.next()) {
+                (Some((i, _)), None) => Some(i),
+                _ => None,
+            }
+        };
+        let (Some(s), Some(r)) = (once(&seed), once(&real)) else {
+            return Ok(SceneTemplate::Parsed(original));
+        };
+        let ((a, a_len), (b, b_len)) = if s < r {
+            ((s, seed.len()), (r, real.len()))
+        } else {
+            ((r, real.len()), (s, seed.len()))
+        };
+        Ok(SceneTemplate::Cut {
+            parts: [
+                text[..a].to_string(),
+                text[a + a_len..b].to_string(),
+                text[b + b_len..].to_string(),
+            ],
+            seed_first: s < r,
+        })
+    }
+
+    /// Append the scene of the job (`seed`, `realization`) to `out`.
+    pub fn write(&self, out: &mut Vec<u8>, seed: u64, realization: u64) {
+        match self {
+            SceneTemplate::Cut { parts, seed_first } => {
+                let (x, y) = if *seed_first {
+                    (seed, realization)
+                } else {
+                    (realization, seed)
+                };
+                out.extend_from_slice(parts[0].as_bytes());
+                out.extend_from_slice(x.to_string().as_bytes());
+                out.extend_from_slice(parts[1].as_bytes());
+                out.extend_from_slice(y.to_string().as_bytes());
+                out.extend_from_slice(parts[2].as_bytes());
+            }
+            SceneTemplate::Parsed(scene) => {
+                let mut scene = scene.clone();
+                if scene.is_object() || scene.is_null() {
+                    scene["seed"] = serde_json::Value::from(seed);
+                    scene["realization"] = serde_json::Value::from(realization);
+                }
+                // Serialising a Value into a Vec cannot fail.
+                let _ = serde_json::to_writer(out, &scene);
+            }
+        }
+    }
 }
 
 /// Extend a lease; 409 when it is lost or the sweep was cancelled.
@@ -281,4 +428,70 @@ pub async fn fail(
         state: job_state,
         attempt,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lease(point_scene: String) -> queue::Lease {
+        queue::Lease {
+            job: 12,
+            sweep: 3,
+            point: 7,
+            attempt: 2,
+            lease_token: "0123456789abcdef0123456789abcdef".into(),
+            lease_expires_at: 1_797_039_348_123,
+            seed: 42,
+            realization: 1_000_003,
+            point_scene,
+        }
+    }
+
+    /// What the claim answered before templates: the ClaimResponse of the parsed scene.
+    fn serialised(l: &queue::Lease) -> Vec<u8> {
+        serde_json::to_vec(&ClaimResponse {
+            job: l.job,
+            sweep: l.sweep,
+            attempt: l.attempt,
+            lease_token: l.lease_token.clone(),
+            lease_expires_at: rfc3339(l.lease_expires_at),
+            lease_s: 60.0,
+            scene: l.scene().unwrap(),
+        })
+        .unwrap()
+    }
+
+    fn templated(l: &queue::Lease) -> Vec<u8> {
+        claim_body(&SceneTemplate::new(&l.point_scene).unwrap(), l, 60.0).unwrap()
+    }
+
+    #[test]
+    fn the_templated_claim_body_is_the_serialised_claim_response() {
+        let granite = include_str!("../../../scenes/ucs-granite.json");
+        // As stored (compact, keys sorted), with and without seed and realization present.
+        let mut v: serde_json::Value = serde_json::from_str(granite).unwrap();
+        let with = serde_json::to_string(&v).unwrap();
+        v.as_object_mut().unwrap().remove("seed");
+        v.as_object_mut().unwrap().remove("realization");
+        let without = serde_json::to_string(&v).unwrap();
+        for stored in [granite.to_string(), with, without] {
+            let l = lease(stored);
+            assert!(matches!(
+                SceneTemplate::new(&l.point_scene).unwrap(),
+                SceneTemplate::Cut { .. }
+            ));
+            assert_eq!(
+                String::from_utf8(templated(&l)).unwrap(),
+                String::from_utf8(serialised(&l)).unwrap()
+            );
+        }
+        // A scene that contains a sentinel's digits elsewhere falls back to the parsed scene.
+        let l = lease(format!(r#"{{"name":"{}","seed":1}}"#, SceneTemplate::SEED));
+        assert!(matches!(
+            SceneTemplate::new(&l.point_scene).unwrap(),
+            SceneTemplate::Parsed(_)
+        ));
+        assert_eq!(templated(&l), serialised(&l));
+    }
 }

@@ -12,6 +12,9 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{Sqlite, SqlitePool, Transaction};
 
+/// How much of the file a read connection maps (SQLite caps it at its compile-time maximum).
+const READER_MMAP_BYTES: u64 = 1 << 32;
+
 /// The two pools of one database file.
 #[derive(Clone)]
 pub struct Db {
@@ -43,7 +46,13 @@ impl Db {
             .max_connections(readers.max(1))
             .test_before_acquire(false)
             .acquire_timeout(Duration::from_secs(30))
-            .connect_with(base.read_only(true))
+            // Memory-mapped reads: the statistics read every point's value lists (tens of MB
+            // for a sweep of a million results), and without a mapping each overflow page is a
+            // read() call into a private page cache too small to keep them.
+            .connect_with(
+                base.read_only(true)
+                    .pragma("mmap_size", READER_MMAP_BYTES.to_string()),
+            )
             .await?;
         Ok(Db { writer, reader })
     }

@@ -335,7 +335,8 @@ impl ContactSystem {
         }
     }
 
-    /// Records positions `x`, `y` of the nodes of `tris` as their reference for the skin test.
+    /// Records positions `x`, `y` of the nodes of the candidates from index `from` on as their
+    /// reference for the skin test.
     fn mark_searched(&mut self, from: usize, x: &[f64], y: &[f64]) {
         for &t in &self.candidates[from..] {
             for n in FdemMesh::tri_nodes(t as usize) {

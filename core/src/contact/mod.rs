@@ -525,21 +525,14 @@ impl ContactSystem {
         // Most listed pairs are idle (3 % touched in the granite UCS run): a pass over the
         // candidates' boxes and the pair list picks the pairs whose boxes overlap, and only
         // those run the narrow phase. An idle pair carries no force and loses its stored slip,
-        // as `pair_step` would decide from the same boxes.
+        // (`pair_step` handles only pairs that passed this test).
         for &t in &self.candidates {
-            let c = Self::corners(x, y, t as usize);
-            self.boxes[t as usize] = [
-                c[0][0].min(c[1][0]).min(c[2][0]),
-                c[0][0].max(c[1][0]).max(c[2][0]),
-                c[0][1].min(c[1][1]).min(c[2][1]),
-                c[0][1].max(c[1][1]).max(c[2][1]),
-            ];
+            self.boxes[t as usize] = bounding_box(&Self::corners(x, y, t as usize));
         }
         self.live.clear();
         self.live_slip.clear();
         for (k, &(a, b)) in self.pairs.iter().enumerate() {
-            let (ba, bb) = (&self.boxes[a as usize], &self.boxes[b as usize]);
-            if ba[0] <= bb[1] && bb[0] <= ba[1] && ba[2] <= bb[3] && bb[2] <= ba[3] {
+            if boxes_overlap(&self.boxes[a as usize], &self.boxes[b as usize]) {
                 self.live.push(k as u32);
                 self.live_slip.push(self.pair_slip[k]);
             } else {
@@ -677,7 +670,7 @@ struct PairResult {
 }
 
 /// Normal potential contact plus Coulomb friction of triangles `a` < `b`, updating the pair's
-/// stored elastic slip `slip` (m).
+/// stored elastic slip `slip` (m). Called only for pairs whose bounding boxes overlap.
 fn pair_step(
     p: &ContactParams,
     x: &[f64],
@@ -692,10 +685,6 @@ fn pair_step(
     let mut out = PairResult::default();
     let ta = ContactSystem::corners(x, y, a);
     let tb = ContactSystem::corners(x, y, b);
-    if !boxes_overlap(&ta, &tb) {
-        *slip = 0.0;
-        return out;
-    }
     let c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
     if !c.touching {
         *slip = 0.0;
@@ -740,10 +729,19 @@ fn pair_step(
     out
 }
 
-/// Whether the axis-aligned bounding boxes of two triangles overlap.
+/// Axis-aligned bounding box `[x_min, x_max, y_min, y_max]` of a triangle, m.
 #[inline]
-fn boxes_overlap(a: &Tri, b: &Tri) -> bool {
-    let lo = |t: &Tri, d: usize| t[0][d].min(t[1][d]).min(t[2][d]);
-    let hi = |t: &Tri, d: usize| t[0][d].max(t[1][d]).max(t[2][d]);
-    (0..2).all(|d| lo(a, d) <= hi(b, d) && lo(b, d) <= hi(a, d))
+fn bounding_box(t: &Tri) -> [f64; 4] {
+    [
+        t[0][0].min(t[1][0]).min(t[2][0]),
+        t[0][0].max(t[1][0]).max(t[2][0]),
+        t[0][1].min(t[1][1]).min(t[2][1]),
+        t[0][1].max(t[1][1]).max(t[2][1]),
+    ]
+}
+
+/// Whether two bounding boxes (as [`bounding_box`] gives them) overlap.
+#[inline]
+fn boxes_overlap(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    a[0] <= b[1] && b[0] <= a[1] && a[2] <= b[3] && b[2] <= a[3]
 }

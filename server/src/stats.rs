@@ -501,6 +501,17 @@ mod tests {
         assert_eq!(exp_nonpositive(0.0), 1.0);
     }
 
+    /// The fit agrees with the reference Newton fit to 1e-10 in modulus and scale.
+    fn agrees(xs: &[f64]) {
+        let fit = weibull_mle(xs).unwrap();
+        let (m, scale) = weibull_newton(xs);
+        assert!((fit.modulus - m).abs() <= 1e-10 * m, "{fit:?} vs {m}");
+        assert!(
+            (fit.scale - scale).abs() <= 1e-10 * scale,
+            "{fit:?} vs {scale}"
+        );
+    }
+
     #[test]
     fn weibull_equals_the_newton_fit() {
         let mut rng = 987654321u64;
@@ -514,23 +525,11 @@ mod tests {
             let xs: Vec<f64> = (0..n)
                 .map(|_| 180.0 * (-(1.0 - uniform()).ln()).powf(1.0 / k))
                 .collect();
-            let fit = weibull_mle(&xs).unwrap();
-            let (m, scale) = weibull_newton(&xs);
-            assert!((fit.modulus - m).abs() <= 1e-10 * m, "{fit:?} vs {m}");
-            assert!(
-                (fit.scale - scale).abs() <= 1e-10 * scale,
-                "{fit:?} vs {scale}"
-            );
+            agrees(&xs);
         }
         // Uniform, not Weibull (the benchmark's sample).
         let xs: Vec<f64> = (0..1000).map(|_| 150.0 + 100.0 * uniform()).collect();
-        let fit = weibull_mle(&xs).unwrap();
-        let (m, scale) = weibull_newton(&xs);
-        assert!((fit.modulus - m).abs() <= 1e-10 * m, "{fit:?} vs {m}");
-        assert!(
-            (fit.scale - scale).abs() <= 1e-10 * scale,
-            "{fit:?} vs {scale}"
-        );
+        agrees(&xs);
     }
 
     #[test]

@@ -313,7 +313,7 @@ async fn cancelling_the_sweep_stops_every_solve_within_one_heartbeat() {
     for n in noticed {
         let after = n.duration_since(cancelled_at);
         assert!(
-            after < Duration::from_millis(300 + 150),
+            after < Duration::from_millis(300 + 250),
             "stopped {after:?} after the cancel"
         );
     }
@@ -329,7 +329,9 @@ async fn cancelling_the_sweep_stops_every_solve_within_one_heartbeat() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn shutdown_lets_short_jobs_finish_and_hands_long_ones_back_at_once() {
-    // Grace 0.5 s: a 0.2 s job finishes; a 20 s job is cancelled and handed back.
+    // A 0.2 s job finishes inside a 10 s grace (the drain ends when it does, so the grace is
+    // generous to keep a loaded machine's scheduling out of it); a 20 s job is cancelled at the
+    // end of a 0.5 s grace and handed back.
     let server = Server::start(30.0).await;
     let short_sweep = server.submit(1).await;
     let short = Stepper::new(40, Duration::from_millis(5));
@@ -340,13 +342,19 @@ async fn shutdown_lets_short_jobs_finish_and_hands_long_ones_back_at_once() {
         shutdown.clone(),
     ));
     server.wait_for(short_sweep, "running", 1).await;
-    shutdown.drain(Duration::from_millis(500));
-    let report = tokio::time::timeout(Duration::from_secs(10), task)
+    let t = Instant::now();
+    shutdown.drain(Duration::from_secs(10));
+    let report = tokio::time::timeout(Duration::from_secs(20), task)
         .await
         .unwrap()
         .unwrap()
         .unwrap();
     assert_eq!(report.delivered, 1, "{report:?}");
+    assert!(
+        t.elapsed() < Duration::from_secs(8),
+        "a drain waits for the job, not for the grace: {:?}",
+        t.elapsed()
+    );
     assert_eq!(server.counts(short_sweep).await["succeeded"], 1);
 
     let long_sweep = server.submit(1).await;

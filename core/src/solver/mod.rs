@@ -34,6 +34,7 @@ pub mod analytical;
 pub mod cohesive;
 pub mod energy;
 pub mod hooks;
+mod lanes;
 pub mod params;
 pub mod setups;
 pub mod time_step;
@@ -60,6 +61,8 @@ pub use time_step::TimeStepInfo;
 pub use triangle::TriangleConst;
 
 use cohesive::{CohesiveConst, CohesiveSums, LawConst, SofteningPool, SofteningState};
+use lanes::{F2, Real};
+use triangle::TRI_BLOCK;
 
 /// Triangles per parallel chunk (fixed: chunking defines the order of float sums).
 const TRI_CHUNK: usize = 512;
@@ -197,7 +200,34 @@ fn integrate_chunk<const GRAVITY: bool>(
     let (fx, fy, fvx, fvy) = (&n.fx[..len], &n.fy[..len], &n.fvx[..len], &n.fvy[..len]);
     let (mass, inv_mass) = (&n.mass[..len], &n.inv_mass[..len]);
     let (y, vx, vy) = (&mut y[..len], &mut vx[..len], &mut vy[..len]);
-    for i in 0..len {
+    let mut start = 0;
+    if !GRAVITY {
+        // Two nodes per vector in lanes; the sums still take one node after the other.
+        let (dt2, half) = (F2::splat(dt), F2::splat(0.5));
+        while start + 2 <= len {
+            let i = start;
+            let l = |a: &[f64]| F2([a[i], a[i + 1]]);
+            let (m, im) = (l(mass), l(inv_mass));
+            let (v0x, v0y) = (l(vx), l(vy));
+            let (v1x, v1y) = (v0x + dt2 * (l(fx) * im), v0y + dt2 * (l(fy) * im));
+            let kinetic = half * m * (v0x * v1x + v0y * v1y);
+            let (fvx_i, fvy_i) = (l(fvx), l(fvy));
+            let damping_a = fvx_i * v0x + fvy_i * v0y;
+            let damping_b = fvx_i * v1x + fvy_i * v1y;
+            for lane in 0..2 {
+                s.kinetic += kinetic.0[lane];
+                s.damping_a -= damping_a.0[lane];
+                s.damping_b -= damping_b.0[lane];
+            }
+            let (x1, y1) = (l(x) + dt2 * v1x, l(y) + dt2 * v1y);
+            [vx[i], vx[i + 1]] = v1x.0;
+            [vy[i], vy[i + 1]] = v1y.0;
+            [x[i], x[i + 1]] = x1.0;
+            [y[i], y[i + 1]] = y1.0;
+            start += 2;
+        }
+    }
+    for i in start..len {
         let (m, im) = (mass[i], inv_mass[i]);
         let (v0x, v0y) = (vx[i], vy[i]);
         let (v1x, v1y) = if GRAVITY {
@@ -829,29 +859,52 @@ impl Solver {
             .enumerate()
             .map(|(chunk, (((fx, fy), fvx), fvy))| {
                 let first = chunk * TRI_CHUNK;
+                let nt = fx.len() / 3;
                 let mut energy = 0.0;
-                for lt in 0..fx.len() / 3 {
-                    let n0 = 3 * (first + lt);
-                    let r = triangle::triangle_forces(
-                        &tri[first + lt],
-                        [x[n0], x[n0 + 1], x[n0 + 2]],
-                        [y[n0], y[n0 + 1], y[n0 + 2]],
-                        [vx[n0], vx[n0 + 1], vx[n0 + 2]],
-                        [vy[n0], vy[n0 + 1], vy[n0 + 2]],
-                    );
-                    for k in 0..3 {
-                        let node = n0 + k;
-                        let [a, b] = node_coh[node].map(|i| i as usize);
-                        let gx = r.fx[k] + cf[a] + cf[b];
-                        let gy = r.fy[k] + cf[a + 1] + cf[b + 1];
-                        fx[3 * lt + k] = gx;
-                        fy[3 * lt + k] = gy;
-                        fvx[3 * lt + k] = r.fvx[k];
-                        fvy[3 * lt + k] = r.fvy[k];
+                let mut out = triangle::BlockForces::default();
+                let mut lt0 = 0;
+                while lt0 < nt {
+                    let m = TRI_BLOCK.min(nt - lt0);
+                    let n0 = 3 * (first + lt0);
+                    if m == TRI_BLOCK {
+                        let nodes = n0..n0 + 3 * TRI_BLOCK;
+                        triangle::triangle_block(
+                            &tri[first + lt0..],
+                            &x[nodes.clone()],
+                            &y[nodes.clone()],
+                            &vx[nodes.clone()],
+                            &vy[nodes],
+                            &mut out,
+                        );
+                    } else {
+                        for b in 0..m {
+                            let n = n0 + 3 * b;
+                            let r = triangle::triangle_forces(
+                                &tri[first + lt0 + b],
+                                [x[n], x[n + 1], x[n + 2]],
+                                [y[n], y[n + 1], y[n + 2]],
+                                [vx[n], vx[n + 1], vx[n + 2]],
+                                [vy[n], vy[n + 1], vy[n + 2]],
+                            );
+                            out.set(b, &r);
+                        }
                     }
-                    if want_energy {
-                        energy += r.strain_energy;
+                    for b in 0..m {
+                        let lt = lt0 + b;
+                        for c in 0..3 {
+                            let node = n0 + 3 * b + c;
+                            let [ia, ib] = node_coh[node].map(|i| i as usize);
+                            let l = 3 * lt + c;
+                            fx[l] = out.fx[c][b] + cf[ia] + cf[ib];
+                            fy[l] = out.fy[c][b] + cf[ia + 1] + cf[ib + 1];
+                            fvx[l] = out.fvx[c][b];
+                            fvy[l] = out.fvy[c][b];
+                        }
+                        if want_energy {
+                            energy += out.strain_energy[b];
+                        }
                     }
+                    lt0 += m;
                 }
                 energy
             })
@@ -1205,6 +1258,50 @@ impl Solver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_two_lane_integrator_gives_the_bits_of_one_node_at_a_time() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let n = 37; // odd: the last node takes the one-lane path
+        let mut v = |scale: f64| -> Vec<f64> {
+            (0..n)
+                .map(|_| scale * rng.random_range(-1.0..1.0))
+                .collect()
+        };
+        let (fx, fy, fvx, fvy) = (v(1e3), v(1e3), v(10.0), v(10.0));
+        let mass: Vec<f64> = v(1e-6).iter().map(|m| m.abs() + 1e-7).collect();
+        let inv_mass: Vec<f64> = mass.iter().map(|m| 1.0 / m).collect();
+        let (x0, y0, vx0, vy0) = (v(1e-2), v(1e-2), v(1.0), v(1.0));
+        let dt = 3e-8;
+        let inputs = NodalInputs {
+            fx: &fx,
+            fy: &fy,
+            fvx: &fvx,
+            fvy: &fvy,
+            mass: &mass,
+            inv_mass: &inv_mass,
+        };
+        let (mut x, mut y, mut vx, mut vy) = (x0.clone(), y0.clone(), vx0.clone(), vy0.clone());
+        let sums =
+            integrate_chunk::<false>(dt, [0.0, 0.0], &inputs, &mut x, &mut y, &mut vx, &mut vy);
+        // The scalar central-difference update and sums, node after node.
+        let (mut kinetic, mut damping_a, mut damping_b) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            let v1x = vx0[i] + dt * (fx[i] * inv_mass[i]);
+            let v1y = vy0[i] + dt * (fy[i] * inv_mass[i]);
+            kinetic += 0.5 * mass[i] * (vx0[i] * v1x + vy0[i] * v1y);
+            damping_a -= fvx[i] * vx0[i] + fvy[i] * vy0[i];
+            damping_b -= fvx[i] * v1x + fvy[i] * v1y;
+            assert_eq!(vx[i].to_bits(), v1x.to_bits(), "vx {i}");
+            assert_eq!(vy[i].to_bits(), v1y.to_bits(), "vy {i}");
+            assert_eq!(x[i].to_bits(), (x0[i] + dt * v1x).to_bits(), "x {i}");
+            assert_eq!(y[i].to_bits(), (y0[i] + dt * v1y).to_bits(), "y {i}");
+        }
+        assert_eq!(sums.kinetic.to_bits(), kinetic.to_bits());
+        assert_eq!(sums.damping_a.to_bits(), damping_a.to_bits());
+        assert_eq!(sums.damping_b.to_bits(), damping_b.to_bits());
+    }
 
     #[test]
     fn a_solver_can_move_to_a_worker_thread() {

@@ -9,21 +9,37 @@
 
 use crate::topology::FdemMesh;
 
+use super::lanes::{F2, Real};
 use super::params::PhaseMaterial;
 
-/// Precomputed constants of one triangle.
+/// Precomputed constants of one triangle (`T = f64`), or of two in lanes (`T = F2`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TriangleConst {
+pub struct TriangleConst<T = f64> {
     /// Inverse initial edge matrix, row-major [m⁻¹]: rows are ∇N₁ and ∇N₂ in the reference.
-    pub xinv: [f64; 4],
+    pub xinv: [T; 4],
     /// Initial area times thickness, m³.
-    pub volume: f64,
+    pub volume: T,
     /// Lamé λ, Pa.
-    pub lambda: f64,
+    pub lambda: T,
     /// Shear modulus μ, Pa.
-    pub mu: f64,
+    pub mu: T,
     /// Viscosity η = damping_factor · 2h√(Eρ), Pa·s, with h = √(2A₀).
-    pub eta: f64,
+    pub eta: T,
+}
+
+impl TriangleConst<F2> {
+    /// Triangles `a` and `b` in the two lanes.
+    #[inline(always)]
+    pub fn pair(a: &TriangleConst, b: &TriangleConst) -> Self {
+        let lanes = |f: fn(&TriangleConst) -> f64| F2([f(a), f(b)]);
+        TriangleConst {
+            xinv: [0, 1, 2, 3].map(|i| F2([a.xinv[i], b.xinv[i]])),
+            volume: lanes(|k| k.volume),
+            lambda: lanes(|k| k.lambda),
+            mu: lanes(|k| k.mu),
+            eta: lanes(|k| k.eta),
+        }
+    }
 }
 
 /// Triangle constants for every triangle of the mesh. Fails on a degenerate or clockwise one.
@@ -61,24 +77,24 @@ pub fn precompute(
         .collect()
 }
 
-/// Forces of one triangle on its three nodes.
+/// Forces of one triangle on its three nodes (or of two, in lanes).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct TriangleForces {
+pub struct TriangleForces<T = f64> {
     /// Total (elastic + viscous) force on each corner, N: x components.
-    pub fx: [f64; 3],
+    pub fx: [T; 3],
     /// y components, N.
-    pub fy: [f64; 3],
+    pub fy: [T; 3],
     /// Viscous part only, x, N (for the damping dissipation).
-    pub fvx: [f64; 3],
+    pub fvx: [T; 3],
     /// Viscous part only, y, N.
-    pub fvy: [f64; 3],
+    pub fvy: [T; 3],
     /// Stored elastic energy, J.
-    pub strain_energy: f64,
+    pub strain_energy: T,
 }
 
 /// Deformation gradient F (row-major) of a triangle from its corner positions.
 #[inline(always)]
-pub fn deformation_gradient(k: &TriangleConst, x: [f64; 3], y: [f64; 3]) -> [f64; 4] {
+pub fn deformation_gradient<T: Real>(k: &TriangleConst<T>, x: [T; 3], y: [T; 3]) -> [T; 4] {
     let (e1x, e1y) = (x[1] - x[0], y[1] - y[0]);
     let (e2x, e2y) = (x[2] - x[0], y[2] - y[0]);
     let [a, b, c, d] = k.xinv;
@@ -92,43 +108,38 @@ pub fn deformation_gradient(k: &TriangleConst, x: [f64; 3], y: [f64; 3]) -> [f64
 
 /// The triangle kernel: nodal forces (and the strain energy) from corner positions and velocities.
 #[inline(always)]
-pub fn triangle_forces(
-    k: &TriangleConst,
-    x: [f64; 3],
-    y: [f64; 3],
-    vx: [f64; 3],
-    vy: [f64; 3],
-) -> TriangleForces {
+pub fn triangle_forces<T: Real>(
+    k: &TriangleConst<T>,
+    x: [T; 3],
+    y: [T; 3],
+    vx: [T; 3],
+    vy: [T; 3],
+) -> TriangleForces<T> {
+    let c = T::splat;
     let [f00, f01, f10, f11] = deformation_gradient(k, x, y);
     // Green–Lagrange strain.
-    let e00 = 0.5 * (f00 * f00 + f10 * f10 - 1.0);
-    let e11 = 0.5 * (f01 * f01 + f11 * f11 - 1.0);
-    let e01 = 0.5 * (f00 * f01 + f10 * f11);
+    let e00 = c(0.5) * (f00 * f00 + f10 * f10 - c(1.0));
+    let e11 = c(0.5) * (f01 * f01 + f11 * f11 - c(1.0));
+    let e01 = c(0.5) * (f00 * f01 + f10 * f11);
     let tr = e00 + e11;
-    let s00 = k.lambda * tr + 2.0 * k.mu * e00;
-    let s11 = k.lambda * tr + 2.0 * k.mu * e11;
-    let s01 = 2.0 * k.mu * e01;
-    let strain_energy =
-        k.volume * (0.5 * k.lambda * tr * tr + k.mu * (e00 * e00 + e11 * e11 + 2.0 * e01 * e01));
-    // Viscous stress from the strain rate.
-    let (mut v00, mut v01, mut v11) = (0.0, 0.0, 0.0);
-    if k.eta > 0.0 {
-        let [d00, d01, d10, d11] = deformation_gradient(k, vx, vy);
-        // Ė = ½(ḞᵀF + FᵀḞ)
-        let r00 = f00 * d00 + f10 * d10;
-        let r11 = f01 * d01 + f11 * d11;
-        let r01 = 0.5 * (d00 * f01 + d10 * f11 + f00 * d01 + f10 * d11);
-        v00 = k.eta * r00;
-        v11 = k.eta * r11;
-        v01 = k.eta * r01;
-    }
-    let [a, b, c, d] = k.xinv;
+    let s00 = k.lambda * tr + c(2.0) * k.mu * e00;
+    let s11 = k.lambda * tr + c(2.0) * k.mu * e11;
+    let s01 = c(2.0) * k.mu * e01;
+    let strain_energy = k.volume
+        * (c(0.5) * k.lambda * tr * tr + k.mu * (e00 * e00 + e11 * e11 + c(2.0) * e01 * e01));
+    // Viscous stress from the strain rate (selected rather than branched on, so that lanes and
+    // blocks stay straight-line code).
+    let [d00, d01, d10, d11] = deformation_gradient(k, vx, vy);
+    // Ė = ½(ḞᵀF + FᵀḞ)
+    let r00 = f00 * d00 + f10 * d10;
+    let r11 = f01 * d01 + f11 * d11;
+    let r01 = c(0.5) * (d00 * f01 + d10 * f11 + f00 * d01 + f10 * d11);
+    let v00 = k.eta.if_positive(k.eta * r00, c(0.0));
+    let v11 = k.eta.if_positive(k.eta * r11, c(0.0));
+    let v01 = k.eta.if_positive(k.eta * r01, c(0.0));
+    let [a, b, cc, d] = k.xinv;
     // Reference gradients: ∇N1 = (a, b), ∇N2 = (c, d), ∇N0 = −∇N1 − ∇N2.
-    let g = [(-a - c, -b - d), (a, b), (c, d)];
-    let mut out = TriangleForces {
-        strain_energy,
-        ..TriangleForces::default()
-    };
+    let g = [(-a - cc, -b - d), (a, b), (cc, d)];
     // P = F·S; f_i = −V·P·∇N_i. Elastic and viscous parts separately for the damping budget.
     let pe = [
         f00 * s00 + f01 * s01,
@@ -142,6 +153,13 @@ pub fn triangle_forces(
         f10 * v00 + f11 * v01,
         f10 * v01 + f11 * v11,
     ];
+    let mut out = TriangleForces {
+        fx: [c(0.0); 3],
+        fy: [c(0.0); 3],
+        fvx: [c(0.0); 3],
+        fvy: [c(0.0); 3],
+        strain_energy,
+    };
     for i in 0..3 {
         let (gx, gy) = g[i];
         let fvx = -k.volume * (pv[0] * gx + pv[1] * gy);
@@ -152,6 +170,74 @@ pub fn triangle_forces(
         out.fy[i] = -k.volume * (pe[2] * gx + pe[3] * gy) + fvy;
     }
     out
+}
+
+/// Triangles per block of [`triangle_block`].
+pub const TRI_BLOCK: usize = 8;
+
+/// Forces of a block of [`TRI_BLOCK`] triangles, in lanes: `fx[c][b]` is corner `c` of
+/// triangle `b`, N; the strain energy per triangle, J.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BlockForces {
+    /// Total force, x.
+    pub fx: [[f64; TRI_BLOCK]; 3],
+    /// Total force, y.
+    pub fy: [[f64; TRI_BLOCK]; 3],
+    /// Viscous part, x.
+    pub fvx: [[f64; TRI_BLOCK]; 3],
+    /// Viscous part, y.
+    pub fvy: [[f64; TRI_BLOCK]; 3],
+    /// Stored elastic energy.
+    pub strain_energy: [f64; TRI_BLOCK],
+}
+
+/// [`triangle_forces`] of [`TRI_BLOCK`] consecutive triangles `k`, whose corners are
+/// consecutive nodes (`x[3b..3b + 3]` for triangle `b`). Lane by lane the same arithmetic, so
+/// the same bits; written over lanes so that the compiler can run two triangles per vector
+/// instruction.
+#[inline(always)]
+pub fn triangle_block(
+    k: &[TriangleConst],
+    x: &[f64],
+    y: &[f64],
+    vx: &[f64],
+    vy: &[f64],
+    out: &mut BlockForces,
+) {
+    let n = 3 * TRI_BLOCK;
+    let (k, x, y, vx, vy) = (&k[..TRI_BLOCK], &x[..n], &y[..n], &vx[..n], &vy[..n]);
+    for p in 0..TRI_BLOCK / 2 {
+        let (b0, b1) = (2 * p, 2 * p + 1);
+        let corners = |v: &[f64]| [0, 1, 2].map(|c| F2([v[3 * b0 + c], v[3 * b1 + c]]));
+        let r = triangle_forces(
+            &TriangleConst::pair(&k[b0], &k[b1]),
+            corners(x),
+            corners(y),
+            corners(vx),
+            corners(vy),
+        );
+        for c in 0..3 {
+            [out.fx[c][b0], out.fx[c][b1]] = r.fx[c].0;
+            [out.fy[c][b0], out.fy[c][b1]] = r.fy[c].0;
+            [out.fvx[c][b0], out.fvx[c][b1]] = r.fvx[c].0;
+            [out.fvy[c][b0], out.fvy[c][b1]] = r.fvy[c].0;
+        }
+        [out.strain_energy[b0], out.strain_energy[b1]] = r.strain_energy.0;
+    }
+}
+
+impl BlockForces {
+    /// Lane `b` from one triangle's forces.
+    #[inline(always)]
+    pub fn set(&mut self, b: usize, r: &TriangleForces) {
+        for c in 0..3 {
+            self.fx[c][b] = r.fx[c];
+            self.fy[c][b] = r.fy[c];
+            self.fvx[c][b] = r.fvx[c];
+            self.fvy[c][b] = r.fvy[c];
+        }
+        self.strain_energy[b] = r.strain_energy;
+    }
 }
 
 /// Cauchy stress [σxx, σyy, σxy] (Pa) of the elastic part: σ = J⁻¹ F S Fᵀ.
@@ -180,4 +266,59 @@ pub fn min_altitude(mesh: &FdemMesh, t: usize) -> f64 {
     let len = |u: (f64, f64), v: (f64, f64)| (v.0 - u.0).hypot(v.1 - u.1);
     let longest = len(pa, pb).max(len(pb, pc)).max(len(pc, pa));
     2.0 * mesh.triangle_area(t) / longest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_block_gives_the_bits_of_one_triangle_at_a_time() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let n = 3 * TRI_BLOCK;
+        let mut r = |scale: f64| -> f64 { scale * rng.random_range(-1.0..1.0) };
+        // Distorted, moving triangles; one of them undamped (η = 0 takes the other select).
+        let k: Vec<TriangleConst> = (0..TRI_BLOCK)
+            .map(|b| TriangleConst {
+                xinv: [1e3 + r(100.0), r(100.0), r(100.0), 1e3 + r(100.0)],
+                volume: 1e-7 * (1.0 + r(0.5)),
+                lambda: 30e9 * (1.0 + r(0.5)),
+                mu: 25e9 * (1.0 + r(0.5)),
+                eta: if b == 3 { 0.0 } else { 1e3 * (1.0 + r(0.5)) },
+            })
+            .collect();
+        let mut coords = |scale: f64| -> Vec<f64> {
+            (0..n)
+                .map(|i| [0.0, 1e-3, 0.0][i % 3] * (scale / 1e-3) + r(1e-5 * scale))
+                .collect()
+        };
+        let (x, y, vx, vy) = (coords(1e-3), coords(1e-3), coords(1.0), coords(1.0));
+        let mut out = BlockForces::default();
+        triangle_block(&k, &x, &y, &vx, &vy, &mut out);
+        for b in 0..TRI_BLOCK {
+            let c = |v: &[f64]| [v[3 * b], v[3 * b + 1], v[3 * b + 2]];
+            let one = triangle_forces(&k[b], c(&x), c(&y), c(&vx), c(&vy));
+            let mut lane = BlockForces::default();
+            lane.set(b, &one);
+            for corner in 0..3 {
+                for (got, want) in [
+                    (out.fx[corner][b], lane.fx[corner][b]),
+                    (out.fy[corner][b], lane.fy[corner][b]),
+                    (out.fvx[corner][b], lane.fvx[corner][b]),
+                    (out.fvy[corner][b], lane.fvy[corner][b]),
+                ] {
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "triangle {b} corner {corner}"
+                    );
+                }
+            }
+            assert_eq!(out.strain_energy[b].to_bits(), one.strain_energy.to_bits());
+            assert!(one.fx.iter().all(|f| f.is_finite() && *f != 0.0));
+        }
+        // The undamped triangle has no viscous force.
+        assert!(out.fvx.iter().all(|c| c[3] == 0.0));
+    }
 }

@@ -22,7 +22,7 @@
 //! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
 //! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
 //! with a note; a run that fails is reported as failed. `--resume` reuses the runs an earlier
-//! study of the same scenes left in DIR. `--jobs N` runs N at once; each run is
+//! study of the same scenes left in DIR, made by this very build (`<run>/build.txt`). `--jobs N` runs N at once; each run is
 //! deterministic on its own, so the results do not depend on N (wall times do, when N × threads
 //! exceeds the cores).
 
@@ -170,6 +170,8 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     }
     let failed = |e: std::io::Error| CliError::Failed(format!("{}: {e}", args.out.display()));
     fs::create_dir_all(&args.out).map_err(failed)?;
+    let build = build_id()?;
+    let build = build.as_str();
 
     // A shared queue of plan indices; each of `jobs` runners takes the next one.
     let next = Mutex::new(0usize);
@@ -205,7 +207,7 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
                         note,
                     };
                     let previous = match &p.scene {
-                        Ok(s) if args.resume => previous_run(&out_dirs[i], s),
+                        Ok(s) if args.resume => previous_run(&out_dirs[i], s, build),
                         _ => None,
                     };
                     let r = match &p.scene {
@@ -218,7 +220,13 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
                             tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
                             match pool.install(|| run_scene(s, RunOptions::default())) {
                                 Ok(r) => {
-                                    if let Err(e) = write_results(&out_dirs[i], &r, s) {
+                                    let written = write_results(&out_dirs[i], &r, s)
+                                        .map_err(|e| e.to_string())
+                                        .and_then(|_| {
+                                            fs::write(out_dirs[i].join(BUILD_FILE), build)
+                                                .map_err(|e| e.to_string())
+                                        });
+                                    if let Err(e) = written {
                                         *write_error.lock().unwrap() =
                                             Some(format!("{}: {e}", out_dirs[i].display()));
                                     }
@@ -253,12 +261,36 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
 }
 
 /// The summary a previous study left in `dir`, when it ran `scene` on this core version.
-fn previous_run(dir: &std::path::Path, scene: &Scene) -> Option<Summary> {
+fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Summary> {
     let text = fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: Summary = serde_json::from_str(&text).ok()?;
-    (summary.scene == scene.to_value()
+    let same_build = fs::read_to_string(dir.join(BUILD_FILE)).ok()? == build;
+    (same_build
+        && summary.scene == scene.to_value()
         && summary.core_version == grainfrac_core::summary::CORE_VERSION)
         .then_some(summary)
+}
+
+/// The file in a run's directory that names the build that made it (see [`build_id`]).
+pub const BUILD_FILE: &str = "build.txt";
+
+/// What identifies this build of the worker for `--resume`: the core version and a hash of
+/// the executable itself. The crate version alone did not change when the solver did, so a
+/// rebuilt worker would have reused runs of the old solver.
+fn build_id() -> Result<String, CliError> {
+    use std::hash::Hasher;
+    let exe = std::env::current_exe().and_then(fs::read).map_err(|e| {
+        CliError::Failed(format!("cannot read this executable to identify it: {e}"))
+    })?;
+    // SipHash with fixed keys: the same bytes give the same hash in the same build.
+    let mut h = std::hash::DefaultHasher::new();
+    h.write(&exe);
+    Ok(format!(
+        "grainfrac-core {} executable {:016x} ({} bytes)\n",
+        grainfrac_core::summary::CORE_VERSION,
+        h.finish(),
+        exe.len()
+    ))
 }
 
 fn errors(s: &Summary, r: &Summary) -> [f64; 3] {

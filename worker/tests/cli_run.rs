@@ -285,4 +285,29 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
     assert_eq!(stamp("reference/summary.json"), before);
+
+    // A run that another build made is run again, and the rest still reused.
+    let build = out.join("mass_scaling_4/build.txt");
+    assert!(
+        std::fs::read_to_string(&build)
+            .unwrap()
+            .contains("executable")
+    );
+    std::fs::write(&build, "grainfrac-core 0 executable 0 (0 bytes)\n").unwrap();
+    let rerun_before = stamp("mass_scaling_4/summary.json");
+    let o = Command::new(BIN)
+        .arg("study")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(stamp("mass_scaling_4/summary.json"), rerun_before);
+    assert_ne!(
+        std::fs::read_to_string(&build).unwrap(),
+        "grainfrac-core 0 executable 0 (0 bytes)\n"
+    );
+    assert_eq!(stamp("reference/summary.json"), before);
 }

@@ -110,10 +110,10 @@ fn counter(metrics: &str, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Pairs per second for `clients` concurrent claim → result loops over `jobs` jobs.
-async fn pairs_per_second(clients: usize, jobs: usize) -> Run {
+/// Pairs per second for `clients` concurrent claim → result loops over `jobs` jobs, spread
+/// over `points` points.
+async fn pairs_per_second(clients: usize, jobs: usize, points: usize) -> Run {
     let s = Arc::new(TestServer::start_on(server_runtime().handle(), |_| {}).await);
-    let points = 100;
     let values: Vec<f64> = (0..points).map(|i| 2.0 + i as f64 * 0.05).collect();
     s.submit(&json!({
         "name": "bench", "scene": granite(), "realizations": jobs / points, "seed": 1,
@@ -339,25 +339,37 @@ async fn main() {
     let only: Option<Vec<usize>> = std::env::var("GRAINFRAC_BENCH_CLIENTS")
         .ok()
         .map(|v| v.split(',').filter_map(|c| c.trim().parse().ok()).collect());
-    let http_sizes: Vec<(usize, usize)> =
+    let http_sizes: Vec<(usize, usize, usize)> =
         if std::env::var_os("GRAINFRAC_BENCH_ONLY_STATS").is_some() {
             vec![]
         } else {
-            [(1, 3_000), (16, 10_000), (64, 20_000)]
-                .into_iter()
-                .filter(|(c, _)| only.as_ref().is_none_or(|o| o.contains(c)))
-                .collect()
+            // (clients, jobs, points): 100 points, then all the jobs on one point (its value
+            // lists grow to 10,000 entries).
+            [
+                (1, 3_000, 100),
+                (16, 10_000, 100),
+                (64, 20_000, 100),
+                (64, 10_000, 1),
+            ]
+            .into_iter()
+            .filter(|(c, _, _)| only.as_ref().is_none_or(|o| o.contains(c)))
+            .collect()
         };
-    for &(clients, jobs) in &http_sizes {
+    for &(clients, jobs, points) in &http_sizes {
         let mut all = Vec::new();
         for _ in 0..runs {
-            all.push(pairs_per_second(clients, jobs).await);
+            all.push(pairs_per_second(clients, jobs, points).await);
         }
         let med = |f: fn(&Run) -> f64| median(all.iter().map(f).collect());
         let m = med(|r| r.rate);
-        if clients == 64 {
+        if clients == 64 && points > 1 {
             at64 = m;
         }
+        let clients = if points == 1 {
+            format!("{clients}, one point")
+        } else {
+            clients.to_string()
+        };
         println!(
             "| {clients:>7} | {jobs:>12} | {m:>32.0} | {:>11.0} | {:>15.0} | {:>12.0} | {:>10.2} | {:>14.1} |",
             med(|r| r.cpu_us),
@@ -417,22 +429,31 @@ async fn main() {
     let mut fits = Vec::new();
     for _ in 0..5 {
         let t = Instant::now();
-        let blobs: Vec<(Vec<u8>, Vec<u8>, Vec<u8>)> = sqlx::query_as(
-            "SELECT peak_values, e_values, nu_values FROM point_stats WHERE sweep_id = ?1",
+        // (point, peak, E, ν) per chunk.
+        type Chunk = (i64, Vec<u8>, Vec<u8>, Vec<u8>);
+        let blobs: Vec<Chunk> = sqlx::query_as(
+            "SELECT point_id, peak, e, nu FROM point_values WHERE sweep_id = ?1
+             ORDER BY point_id, chunk",
         )
         .bind(id)
         .fetch_all(&db.reader)
         .await
         .unwrap();
         fetch.push(t.elapsed().as_secs_f64() * 1000.0);
-        let peaks: Vec<Vec<f64>> = blobs
-            .iter()
-            .map(|(b, _, _)| {
+        // One list per point, from its chunks.
+        let mut peaks: Vec<Vec<f64>> = Vec::new();
+        let mut last = None;
+        for (p, b, _, _) in &blobs {
+            if last != Some(*p) {
+                peaks.push(Vec::new());
+                last = Some(*p);
+            }
+            let list = peaks.last_mut().unwrap();
+            list.extend(
                 b.chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                    .collect()
-            })
-            .collect();
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap())),
+            );
+        }
         let t = Instant::now();
         let n_fit = peaks
             .iter()

@@ -198,7 +198,7 @@ pub async fn complete(
 /// The fenced UPDATE that marks a job succeeded, the first statement of [`STORE_RESULT`].
 /// It matches only a valid lease of this job whose summary is this job's (seed, realization).
 ///
-/// Parameters of the three statements (one argument list; see [`STORE_RESULT`] for why in this
+/// Parameters of the four statements (one argument list; see [`STORE_RESULT`] for why in this
 /// order): ?1–?3 the peak stress, E and ν as little-endian f64 bytes, ?4 job, ?5 now, ?6 lease
 /// token, ?7 realization, ?8 seed, ?9–?32 the results row's scalars in column order, ?33 the
 /// summary JSON, ?34 the curve.
@@ -228,16 +228,14 @@ INSERT INTO results (job_id, sweep_id, point_id, seed, realization, attempt, wor
  FROM jobs WHERE id = ?4 AND changes() = 1;";
 
 /// Fold the results row just inserted into its point's running aggregates (one UPSERT; nothing
-/// when the statement before it inserted no row). Values are appended as little-endian f64
-/// bytes; `||` joins the bytes as text and the CAST keeps them a BLOB.
+/// when the statement before it inserted no row).
 const ADD_TO_POINT_STATS: &str = "
 INSERT INTO point_stats (point_id, sweep_id, n,
      peak_sum, peak_sum_sq, peak_min, peak_max, e_sum, e_sum_sq, e_min, e_max,
      nu_sum, nu_sum_sq, nu_min, nu_max,
      intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
      homophase_mode_i, homophase_mode_ii, homophase_mixed,
-     interphase_mode_i, interphase_mode_ii, interphase_mixed,
-     peak_values, e_values, nu_values)
+     interphase_mode_i, interphase_mode_ii, interphase_mixed)
  SELECT point_id, sweep_id, 1,
      peak_stress_mpa, peak_stress_mpa * peak_stress_mpa, peak_stress_mpa, peak_stress_mpa,
      youngs_modulus_gpa, youngs_modulus_gpa * youngs_modulus_gpa, youngs_modulus_gpa,
@@ -245,7 +243,7 @@ INSERT INTO point_stats (point_id, sweep_id, n,
      poisson_ratio, poisson_ratio * poisson_ratio, poisson_ratio, poisson_ratio,
      intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
      homophase_mode_i, homophase_mode_ii, homophase_mixed,
-     interphase_mode_i, interphase_mode_ii, interphase_mixed, ?1, ?2, ?3
+     interphase_mode_i, interphase_mode_ii, interphase_mixed
  FROM results WHERE job_id = ?4 AND changes() = 1
  ON CONFLICT (point_id) DO UPDATE SET
      n = n + 1,
@@ -269,10 +267,25 @@ INSERT INTO point_stats (point_id, sweep_id, n,
      homophase_mixed = homophase_mixed + excluded.homophase_mixed,
      interphase_mode_i = interphase_mode_i + excluded.interphase_mode_i,
      interphase_mode_ii = interphase_mode_ii + excluded.interphase_mode_ii,
-     interphase_mixed = interphase_mixed + excluded.interphase_mixed,
-     peak_values = CAST(peak_values || excluded.peak_values AS BLOB),
-     e_values = CAST(e_values || excluded.e_values AS BLOB),
-     nu_values = CAST(nu_values || excluded.nu_values AS BLOB);";
+     interphase_mixed = interphase_mixed + excluded.interphase_mixed;";
+
+/// Values per chunk of a point's value lists (`point_values`, migration 0003): a stored result
+/// rewrites at most 3 × 8 KB, and a sweep of up to 1,024 realizations per point reads one row
+/// per point (smaller chunks made the 1,000,000-result statistics read 2.4× slower).
+pub const VALUES_PER_CHUNK: usize = 1024;
+
+/// Append the result's peak stress, E and ν (?1–?3, little-endian f64 bytes) to its point's
+/// last chunk of values: chunk (n − 1) / 1024 of the point's count n just updated, a new row
+/// every [`VALUES_PER_CHUNK`] results. Nothing when the UPSERT before it changed no row. `||` joins the bytes as
+/// text and the CAST keeps them a BLOB.
+const ADD_TO_POINT_VALUES: &str = "
+INSERT INTO point_values (point_id, sweep_id, chunk, peak, e, nu)
+ SELECT point_id, sweep_id, (n - 1) / 1024, ?1, ?2, ?3 FROM point_stats
+ WHERE point_id = (SELECT point_id FROM results WHERE job_id = ?4) AND changes() = 1
+ ON CONFLICT (point_id, chunk) DO UPDATE SET
+     peak = CAST(peak || excluded.peak AS BLOB),
+     e = CAST(e || excluded.e AS BLOB),
+     nu = CAST(nu || excluded.nu AS BLOB);";
 
 /// Everything a stored result writes, as one multi-statement query: one round trip to the
 /// SQLite thread instead of one per statement (each costs two thread wake-ups).
@@ -281,10 +294,17 @@ INSERT INTO point_stats (point_id, sweep_id, n,
 /// parameter index a statement does not use (below its highest) takes the next argument of a
 /// running count over all statements, and binding stops at the first such index past the end
 /// of the list, leaving the rest NULL. Unused indices are therefore kept few and low: the
-/// aggregates use ?1–?4 with none unused, and the six unused indices of the other two
+/// value lists use ?1–?4 with none unused, and the nine unused indices of the other three
 /// statements (?1–?3 in each) stay far below the 34 arguments.
-static STORE_RESULT: std::sync::LazyLock<String> =
-    std::sync::LazyLock::new(|| [MARK_SUCCEEDED, INSERT_RESULT, ADD_TO_POINT_STATS].concat());
+static STORE_RESULT: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+    [
+        MARK_SUCCEEDED,
+        INSERT_RESULT,
+        ADD_TO_POINT_STATS,
+        ADD_TO_POINT_VALUES,
+    ]
+    .concat()
+});
 
 /// Store the result of a valid lease and mark the job succeeded: the fenced UPDATE, the
 /// results row and the point's aggregates in one query ([`STORE_RESULT`]), each insert

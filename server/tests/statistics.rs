@@ -198,3 +198,94 @@ async fn stats_match_independent_computations() {
     db.close().await;
     s.stop().await;
 }
+
+#[tokio::test]
+async fn a_point_with_more_results_than_one_chunk_keeps_every_value() {
+    // 1,100 results on one point span two chunks of the value lists (1,024 values each): the
+    // order statistics see all of them, and a rebuild writes the same chunks.
+    let s = TestServer::start(|_| {}).await;
+    let n = 1_100;
+    let id = s.submit(&sweep_body(&[4.0], n)).await["id"]
+        .as_i64()
+        .unwrap();
+    let peak_of = |r: u64| 150.0 + ((r * 7919) % 1000) as f64 / 10.0;
+    let mut peaks = Vec::new();
+    while let Some(lease) = s.claim("w").await {
+        let r = lease["scene"]["realization"].as_u64().unwrap();
+        peaks.push(peak_of(r));
+        let (code, body) = s.result(&lease, peak_of(r)).await;
+        assert_eq!(code, 200, "{body}");
+    }
+    assert_eq!(peaks.len(), n as usize);
+    let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
+    let p = &stats["points"][0];
+    assert_eq!(p["n"], n);
+    approx(
+        &p["peak_stress_mpa"]["median"],
+        percentile(&peaks, 0.5),
+        1e-12,
+    );
+    approx(
+        &p["peak_stress_mpa"]["p05"],
+        percentile(&peaks, 0.05),
+        1e-12,
+    );
+    approx(
+        &p["peak_stress_mpa"]["p95"],
+        percentile(&peaks, 0.95),
+        1e-12,
+    );
+    let (k, lambda) = weibull_grid(&peaks);
+    approx(&p["weibull"]["modulus"], k, 2e-4);
+    approx(&p["weibull"]["scale_mpa"], lambda, 1e-5);
+
+    let db = grainfrac_server::Db::open(&s.dir.path().join("test.sqlite"), 1)
+        .await
+        .unwrap();
+    let chunks = || async {
+        sqlx::query_as::<_, (i64, i64)>(
+            "SELECT chunk, length(peak) / 8 FROM point_values WHERE sweep_id = ?1 ORDER BY chunk",
+        )
+        .bind(id)
+        .fetch_all(&db.reader)
+        .await
+        .unwrap()
+    };
+    let appended = chunks().await;
+    assert_eq!(appended, vec![(0, 1024), (1, 76)]);
+    let mut tx = db.begin_write().await.unwrap();
+    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+        .await
+        .unwrap();
+    tx.commit().await.unwrap();
+    assert_eq!(chunks().await, appended);
+    let rebuilt = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+        .await
+        .unwrap();
+    // The statistics of the value lists come out the same, to the JSON text's round trip (the
+    // sums' differ in more digits: SQL adds them in another order, and sd amplifies that).
+    let rebuilt = serde_json::to_value(&rebuilt).unwrap();
+    let q = &rebuilt["points"][0];
+    for (quantity, field) in [
+        ("peak_stress_mpa", "median"),
+        ("peak_stress_mpa", "p05"),
+        ("peak_stress_mpa", "p95"),
+        ("youngs_modulus_gpa", "median"),
+        ("poisson_ratio", "p95"),
+    ] {
+        approx(
+            &q[quantity][field],
+            p[quantity][field].as_f64().unwrap(),
+            1e-15,
+        );
+    }
+    for field in ["modulus", "scale_mpa"] {
+        approx(
+            &q["weibull"][field],
+            p["weibull"][field].as_f64().unwrap(),
+            1e-12,
+        );
+    }
+    db.close().await;
+    s.stop().await;
+}

@@ -431,15 +431,21 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
                 e_sum, e_sum_sq, e_min, e_max, nu_sum, nu_sum_sq, nu_min, nu_max,
                 intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
                 homophase_mode_i, homophase_mode_ii, homophase_mixed,
-                interphase_mode_i, interphase_mode_ii, interphase_mixed,
-                peak_values, e_values, nu_values
+                interphase_mode_i, interphase_mode_ii, interphase_mixed
          FROM point_stats WHERE sweep_id = ?1",
     )
     .bind(id)
     .fetch_all(pool)
     .await?;
+    // In table order (by point, then chunk: the primary key), which the sweep index does
+    // not give; sorted below.
+    let chunks =
+        sqlx::query("SELECT point_id, peak, e, nu, chunk FROM point_values WHERE sweep_id = ?1")
+            .bind(id)
+            .fetch_all(pool)
+            .await?;
     // The numerics are CPU work: off the async runtime.
-    tokio::task::spawn_blocking(move || assemble(id, axes, points, &rows))
+    tokio::task::spawn_blocking(move || assemble(id, axes, points, &rows, &chunks))
         .await
         .map_err(|e| AppError::Internal(format!("stats task: {e}")))?
 }
@@ -449,9 +455,27 @@ fn assemble(
     axes: Vec<String>,
     points: Vec<(i64, i64, String)>,
     rows: &[sqlx::sqlite::SqliteRow],
+    chunks: &[sqlx::sqlite::SqliteRow],
 ) -> AppResult<StatsResponse> {
     let by_point: HashMap<i64, &sqlx::sqlite::SqliteRow> =
         rows.iter().map(|r| (r.get::<i64, _>(0), r)).collect();
+    // Each point's value chunks, in chunk order.
+    let mut values: HashMap<i64, Vec<&sqlx::sqlite::SqliteRow>> = HashMap::new();
+    for c in chunks {
+        values.entry(c.get::<i64, _>(0)).or_default().push(c);
+    }
+    for list in values.values_mut() {
+        list.sort_by_key(|c| c.get::<i64, _>(4));
+    }
+    let lists = |pid: i64| -> [Vec<f64>; 3] {
+        let mut out: [Vec<f64>; 3] = Default::default();
+        for c in values.get(&pid).into_iter().flatten() {
+            for (k, list) in out.iter_mut().enumerate() {
+                list.extend(f64s(c.get::<&[u8], _>(k + 1)));
+            }
+        }
+        out
+    };
     let empty = Sums {
         n: 0,
         sum: 0.0,
@@ -463,26 +487,11 @@ fn assemble(
     let out = points
         .into_par_iter()
         .map(|(pid, idx, params)| {
-            let (sp, se, sn, cracks, mut peak, mut e, mut nu) = match by_point.get(&pid) {
-                Some(r) => (
-                    sums(r, 2),
-                    sums(r, 6),
-                    sums(r, 10),
-                    crack_row(r, 14),
-                    f64s(r.get::<&[u8], _>(23)),
-                    f64s(r.get::<&[u8], _>(24)),
-                    f64s(r.get::<&[u8], _>(25)),
-                ),
-                None => (
-                    empty,
-                    empty,
-                    empty,
-                    CrackRow::default(),
-                    vec![],
-                    vec![],
-                    vec![],
-                ),
+            let (sp, se, sn, cracks) = match by_point.get(&pid) {
+                Some(r) => (sums(r, 2), sums(r, 6), sums(r, 10), crack_row(r, 14)),
+                None => (empty, empty, empty, CrackRow::default()),
             };
+            let [mut peak, mut e, mut nu] = lists(pid);
             let fractions = (cracks.total > 0).then(|| {
                 let t = cracks.total as f64;
                 let kinds = [
@@ -538,11 +547,13 @@ pub async fn rebuild_point_stats(
     conn: &mut sqlx::SqliteConnection,
     sweep: i64,
 ) -> Result<(), sqlx::Error> {
-    sqlx::query("DELETE FROM point_stats WHERE sweep_id = ?1")
-        .bind(sweep)
-        .execute(&mut *conn)
-        .await?;
-    // Counts, sums, extremes and crack sums are SQL's; the value lists are appended below.
+    for delete in [
+        "DELETE FROM point_stats WHERE sweep_id = ?1",
+        "DELETE FROM point_values WHERE sweep_id = ?1",
+    ] {
+        sqlx::query(delete).bind(sweep).execute(&mut *conn).await?;
+    }
+    // Counts, sums, extremes and crack sums are SQL's; the value lists are written below.
     sqlx::query(
         "INSERT INTO point_stats
          SELECT point_id, sweep_id, COUNT(*),
@@ -554,8 +565,7 @@ pub async fn rebuild_point_stats(
                 MIN(poisson_ratio), MAX(poisson_ratio),
                 SUM(intraphase_mode_i), SUM(intraphase_mode_ii), SUM(intraphase_mixed),
                 SUM(homophase_mode_i), SUM(homophase_mode_ii), SUM(homophase_mixed),
-                SUM(interphase_mode_i), SUM(interphase_mode_ii), SUM(interphase_mixed),
-                x'', x'', x''
+                SUM(interphase_mode_i), SUM(interphase_mode_ii), SUM(interphase_mixed)
          FROM results WHERE sweep_id = ?1 GROUP BY point_id",
     )
     .bind(sweep)
@@ -568,24 +578,29 @@ pub async fn rebuild_point_stats(
     .bind(sweep)
     .fetch_all(&mut *conn)
     .await?;
-    let mut lists: HashMap<i64, [Vec<u8>; 3]> = HashMap::new();
+    // In storing order, in chunks of VALUES_PER_CHUNK, as the queue appends them.
+    let mut lists: HashMap<i64, Vec<(f64, f64, f64)>> = HashMap::new();
     for (p, a, b, c) in values {
-        let l = lists.entry(p).or_default();
-        l[0].extend_from_slice(&a.to_le_bytes());
-        l[1].extend_from_slice(&b.to_le_bytes());
-        l[2].extend_from_slice(&c.to_le_bytes());
+        lists.entry(p).or_default().push((a, b, c));
     }
-    for (p, [a, b, c]) in lists {
-        sqlx::query(
-            "UPDATE point_stats SET peak_values = ?1, e_values = ?2, nu_values = ?3
-             WHERE point_id = ?4",
-        )
-        .bind(a)
-        .bind(b)
-        .bind(c)
-        .bind(p)
-        .execute(&mut *conn)
-        .await?;
+    for (p, list) in lists {
+        for (chunk, part) in list.chunks(crate::queue::VALUES_PER_CHUNK).enumerate() {
+            let bytes = |f: fn(&(f64, f64, f64)) -> f64| -> Vec<u8> {
+                part.iter().flat_map(|v| f(v).to_le_bytes()).collect()
+            };
+            sqlx::query(
+                "INSERT INTO point_values (point_id, sweep_id, chunk, peak, e, nu)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            )
+            .bind(p)
+            .bind(sweep)
+            .bind(chunk as i64)
+            .bind(bytes(|v| v.0))
+            .bind(bytes(|v| v.1))
+            .bind(bytes(|v| v.2))
+            .execute(&mut *conn)
+            .await?;
+        }
     }
     Ok(())
 }

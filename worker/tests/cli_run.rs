@@ -273,16 +273,19 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
 
     // --resume reuses every finished run: same table (wall times included), files untouched.
     let stamp = |p: &str| std::fs::metadata(out.join(p)).unwrap().modified().unwrap();
+    let resume = || {
+        let o = Command::new(BIN)
+            .arg("study")
+            .arg(&path)
+            .arg("--out")
+            .arg(&out)
+            .arg("--resume")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
     let before = stamp("reference/summary.json");
-    let o = Command::new(BIN)
-        .arg("study")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out)
-        .arg("--resume")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    resume();
     assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
     assert_eq!(stamp("reference/summary.json"), before);
 
@@ -295,15 +298,7 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
     );
     std::fs::write(&build, "grainfrac-core 0 executable 0 (0 bytes)\n").unwrap();
     let rerun_before = stamp("mass_scaling_4/summary.json");
-    let o = Command::new(BIN)
-        .arg("study")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out)
-        .arg("--resume")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    resume();
     assert_ne!(stamp("mass_scaling_4/summary.json"), rerun_before);
     assert_ne!(
         std::fs::read_to_string(&build).unwrap(),

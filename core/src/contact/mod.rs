@@ -524,7 +524,7 @@ impl ContactSystem {
         step.pairs = self.pairs.len();
         // Most listed pairs are idle (3 % touched in the granite UCS run): a pass over the
         // candidates' boxes and the pair list picks the pairs whose boxes overlap, and only
-        // those run the narrow phase. An idle pair carries no force and loses its stored slip,
+        // those run the narrow phase. An idle pair carries no force and loses its stored slip
         // (`pair_step` handles only pairs that passed this test).
         for &t in &self.candidates {
             self.boxes[t as usize] = bounding_box(&Self::corners(x, y, t as usize));

@@ -12,16 +12,11 @@
 //! pre-peak path did not: two joints at once ran out of vector registers
 //! and spilled, and computing both sides of its compression branch cost more than the branch.
 
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::ops::{Add, Mul, Neg, Sub};
 
 /// A number type the element kernels are written over: `f64` or [`F2`].
 pub trait Real:
-    Copy
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + Neg<Output = Self>
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
 {
     /// Every lane `v`.
     fn splat(v: f64) -> Self;
@@ -59,7 +54,6 @@ macro_rules! lanewise {
 lanewise!(Add, add, +);
 lanewise!(Sub, sub, -);
 lanewise!(Mul, mul, *);
-lanewise!(Div, div, /);
 
 impl Neg for F2 {
     type Output = F2;
@@ -93,7 +87,6 @@ mod tests {
         assert_eq!(a + b, F2([1.75, 4.0]));
         assert_eq!(a - b, F2([1.25, -10.0]));
         assert_eq!(a * b, F2([0.375, -21.0]));
-        assert_eq!(a / b, F2([6.0, -3.0 / 7.0]));
         assert_eq!(-a, F2([-1.5, 3.0]));
         assert_eq!(F2::splat(2.0), F2([2.0, 2.0]));
         assert_eq!(a.if_positive(a, b), F2([1.5, 7.0]));

@@ -866,29 +866,15 @@ impl Solver {
                 while lt0 < nt {
                     let m = TRI_BLOCK.min(nt - lt0);
                     let n0 = 3 * (first + lt0);
-                    if m == TRI_BLOCK {
-                        let nodes = n0..n0 + 3 * TRI_BLOCK;
-                        triangle::triangle_block(
-                            &tri[first + lt0..],
-                            &x[nodes.clone()],
-                            &y[nodes.clone()],
-                            &vx[nodes.clone()],
-                            &vy[nodes],
-                            &mut out,
-                        );
-                    } else {
-                        for b in 0..m {
-                            let n = n0 + 3 * b;
-                            let r = triangle::triangle_forces(
-                                &tri[first + lt0 + b],
-                                [x[n], x[n + 1], x[n + 2]],
-                                [y[n], y[n + 1], y[n + 2]],
-                                [vx[n], vx[n + 1], vx[n + 2]],
-                                [vy[n], vy[n + 1], vy[n + 2]],
-                            );
-                            out.set(b, &r);
-                        }
-                    }
+                    let nodes = n0..n0 + 3 * m;
+                    triangle::triangle_block(
+                        &tri[first + lt0..first + lt0 + m],
+                        &x[nodes.clone()],
+                        &y[nodes.clone()],
+                        &vx[nodes.clone()],
+                        &vy[nodes],
+                        &mut out,
+                    );
                     for b in 0..m {
                         let lt = lt0 + b;
                         for c in 0..3 {

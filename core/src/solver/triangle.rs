@@ -191,10 +191,11 @@ pub struct BlockForces {
     pub strain_energy: [f64; TRI_BLOCK],
 }
 
-/// [`triangle_forces`] of [`TRI_BLOCK`] consecutive triangles `k`, whose corners are
-/// consecutive nodes (`x[3b..3b + 3]` for triangle `b`). Lane by lane the same arithmetic, so
-/// the same bits; written over lanes so that the compiler can run two triangles per vector
-/// instruction.
+/// [`triangle_forces`] of the consecutive triangles `k` (at most [`TRI_BLOCK`]), whose corners
+/// are consecutive nodes (`x[3b..3b + 3]` for triangle `b`), into lanes `0..k.len()` of `out`.
+/// Lane by lane the same arithmetic, so the same bits; a full block is written over lanes so
+/// that the compiler runs two triangles per vector instruction, a shorter one (the mesh's last)
+/// one triangle at a time.
 #[inline(always)]
 pub fn triangle_block(
     k: &[TriangleConst],
@@ -204,6 +205,14 @@ pub fn triangle_block(
     vy: &[f64],
     out: &mut BlockForces,
 ) {
+    if k.len() < TRI_BLOCK {
+        for (b, kb) in k.iter().enumerate() {
+            let corners = |v: &[f64]| [v[3 * b], v[3 * b + 1], v[3 * b + 2]];
+            let r = triangle_forces(kb, corners(x), corners(y), corners(vx), corners(vy));
+            out.set(b, &r);
+        }
+        return;
+    }
     let n = 3 * TRI_BLOCK;
     let (k, x, y, vx, vy) = (&k[..TRI_BLOCK], &x[..n], &y[..n], &vx[..n], &vy[..n]);
     for p in 0..TRI_BLOCK / 2 {

@@ -275,12 +275,13 @@ INSERT INTO point_stats (point_id, sweep_id, n,
 pub const VALUES_PER_CHUNK: usize = 1024;
 
 /// Append the result's peak stress, E and ν (?1–?3, little-endian f64 bytes) to its point's
-/// last chunk of values: chunk (n − 1) / 1024 of the point's count n just updated, a new row
-/// every [`VALUES_PER_CHUNK`] results. Nothing when the UPSERT before it changed no row. `||` joins the bytes as
-/// text and the CAST keeps them a BLOB.
+/// last chunk of values: chunk (n − 1) / [`VALUES_PER_CHUNK`] of the point's count n just
+/// updated, a new row every [`VALUES_PER_CHUNK`] results (substituted for `VALUES_PER_CHUNK`
+/// in [`STORE_RESULT`]). Nothing when the UPSERT before it changed no row. `||` joins the bytes
+/// as text and the CAST keeps them a BLOB.
 const ADD_TO_POINT_VALUES: &str = "
 INSERT INTO point_values (point_id, sweep_id, chunk, peak, e, nu)
- SELECT point_id, sweep_id, (n - 1) / 1024, ?1, ?2, ?3 FROM point_stats
+ SELECT point_id, sweep_id, (n - 1) / VALUES_PER_CHUNK, ?1, ?2, ?3 FROM point_stats
  WHERE point_id = (SELECT point_id FROM results WHERE job_id = ?4) AND changes() = 1
  ON CONFLICT (point_id, chunk) DO UPDATE SET
      peak = CAST(peak || excluded.peak AS BLOB),
@@ -297,13 +298,8 @@ INSERT INTO point_values (point_id, sweep_id, chunk, peak, e, nu)
 /// value lists use ?1–?4 with none unused, and the nine unused indices of the other three
 /// statements (?1–?3 in each) stay far below the 34 arguments.
 static STORE_RESULT: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
-    [
-        MARK_SUCCEEDED,
-        INSERT_RESULT,
-        ADD_TO_POINT_STATS,
-        ADD_TO_POINT_VALUES,
-    ]
-    .concat()
+    let values = ADD_TO_POINT_VALUES.replace("VALUES_PER_CHUNK", &VALUES_PER_CHUNK.to_string());
+    [MARK_SUCCEEDED, INSERT_RESULT, ADD_TO_POINT_STATS, &values].concat()
 });
 
 /// Store the result of a valid lease and mark the job succeeded: the fenced UPDATE, the

@@ -41,6 +41,23 @@ impl Stepper {
     }
 }
 
+impl Stepper {
+    /// Wait until `n` solves have begun. The server's "running" count is not enough: it moves
+    /// when the lease is committed, before the worker has read the claim's answer, and a drain
+    /// in that gap hands the job straight back without running it.
+    async fn wait_started(&self, n: u64) {
+        let t = Instant::now();
+        while self.started.load(Ordering::SeqCst) < n {
+            assert!(
+                t.elapsed() < Duration::from_secs(20),
+                "only {} of {n} solves began",
+                self.started.load(Ordering::SeqCst)
+            );
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+}
+
 impl Runner for Stepper {
     fn run(&self, scene: &Value, control: &RunControl) -> Result<RunOutput, RunFailure> {
         self.started.fetch_add(1, Ordering::SeqCst);
@@ -296,6 +313,7 @@ async fn cancelling_the_sweep_stops_every_solve_within_one_heartbeat() {
         shutdown.clone(),
     ));
     server.wait_for(sweep, "running", 2).await;
+    runner.wait_started(2).await;
     let r = server
         .http
         .post(format!("{}/api/v1/sweeps/{sweep}/cancel", server.base))
@@ -342,6 +360,7 @@ async fn shutdown_lets_short_jobs_finish_and_hands_long_ones_back_at_once() {
         shutdown.clone(),
     ));
     server.wait_for(short_sweep, "running", 1).await;
+    short.wait_started(1).await;
     let t = Instant::now();
     shutdown.drain(Duration::from_secs(10));
     let report = tokio::time::timeout(Duration::from_secs(20), task)
@@ -366,6 +385,7 @@ async fn shutdown_lets_short_jobs_finish_and_hands_long_ones_back_at_once() {
         shutdown.clone(),
     ));
     server.wait_for(long_sweep, "running", 1).await;
+    long.wait_started(1).await;
     let t = Instant::now();
     shutdown.drain(Duration::from_millis(500));
     let report = tokio::time::timeout(Duration::from_secs(10), task)

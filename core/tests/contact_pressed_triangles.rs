@@ -186,3 +186,83 @@ fn nodal_stiffness_stays_below_the_time_step_bound() {
     assert!(worst <= 1.0, "stiffness {worst} × the bound");
     assert!(worst > 0.05, "the bound is uselessly loose: {worst}");
 }
+
+#[test]
+fn overlap_area_matches_the_analytic_intersections() {
+    use grainfrac_core::contact::narrow::{area_coordinates, overlap_area, twice_area};
+    let area_of = |c: &Tri, t: &Tri| {
+        let a2 = twice_area(t);
+        overlap_area(&c.map(|p| area_coordinates(t, a2, p)), a2)
+    };
+    let unit: Tri = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+    let shift = |t: &Tri, dx: f64, dy: f64| t.map(|p| [p[0] + dx, p[1] + dy]);
+    // The unit right triangle against itself moved by (¼, ¼): the common part is the right
+    // triangle with legs ½, area ⅛.
+    let moved = shift(&unit, 0.25, 0.25);
+    // A star of David: the triangle and its point reflection through the centroid share a
+    // hexagon of 2/3 of the triangle's area.
+    let eq: Tri = [[0.0, 0.0], [1.0, 0.0], [0.5, 3f64.sqrt() / 2.0]];
+    let g = [0.5, 3f64.sqrt() / 6.0];
+    let star = eq.map(|p| [2.0 * g[0] - p[0], 2.0 * g[1] - p[1]]);
+    let star = [star[0], star[1], star[2]];
+    let eq_area = 3f64.sqrt() / 4.0;
+    let cases: [(&str, Tri, Tri, f64); 5] = [
+        ("itself", unit, unit, 0.5),
+        ("moved by (1/4, 1/4)", unit, moved, 0.125),
+        ("disjoint", unit, shift(&unit, 2.0, 0.0), 0.0),
+        (
+            "inside",
+            shift(&unit.map(|p| [0.25 * p[0], 0.25 * p[1]]), 0.1, 0.1),
+            unit,
+            1.0 / 32.0,
+        ),
+        ("star of David", eq, star, 2.0 / 3.0 * eq_area),
+    ];
+    for (what, c, t, want) in cases {
+        for (got, way) in [(area_of(&c, &t), "C in T"), (area_of(&t, &c), "T in C")] {
+            assert!(
+                (got - want).abs() < 1e-14,
+                "{what}, {way}: {got} against {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn triangles_sharing_a_platen_row_store_no_spurious_energy() {
+    // Two triangles from a granite UCS run after the crack between them reached the top
+    // platen: both top edges lie on the gripped row (y equal to the bit), and their corners
+    // there are 5.6 nm apart, so they overlap in a sliver of about 10⁻¹⁷ m². The area used to
+    // come from ½∮ x·n ds over the contact segments, which counted the shared piece of line
+    // twice: 29 J and a 5·10⁴ N force for one step.
+    const P: f64 = 3e11;
+    let y = 0.04992046843882071;
+    let a: Tri = [
+        [0.015542396282834018, y],
+        [0.016173335350637398, 0.04942292736685522],
+        [0.016160729432066822, y],
+    ];
+    let b: Tri = [
+        [0.016577317952824373, y],
+        [0.016160723850201487, y],
+        [0.01661184735103742, 0.04944275635008045],
+    ];
+    let c = triangle_pair(&a, &b, P);
+    // φ ≤ 1 on both sides, over less than 10⁻¹⁶ m².
+    assert!(c.energy_j < 2.0 * P * 1e-16, "{} J", c.energy_j);
+    let fmax =
+        c.fa.iter()
+            .chain(c.fb.iter())
+            .map(|f| f[0].hypot(f[1]))
+            .fold(0.0, f64::max);
+    assert!(fmax < 1.0, "{fmax} N");
+    // No origin in the energy: the pair moved next to the origin stores the same.
+    let near = |t: &Tri| t.map(|p| [p[0] - 0.016, p[1] - 0.0499]);
+    let moved = triangle_pair(&near(&a), &near(&b), P);
+    assert!(
+        (moved.energy_j - c.energy_j).abs() < 1e-9,
+        "{} against {} J",
+        moved.energy_j,
+        c.energy_j
+    );
+}

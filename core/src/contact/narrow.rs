@@ -20,9 +20,10 @@
 //!   (integration by parts of ∫ λ_i ∇φ_T dA). It is of relative size d/h (penetration over
 //!   element size) and keeps undamped impacts energy-conserving.
 //!
-//! The energy needs no polygon clipping: by the divergence theorem (see [`triangle_pair`]) it
-//! follows from the same contact segments as the forces, so one pair costs two passes over
-//! three edges.
+//! The energy follows by the divergence theorem (see [`triangle_pair`]) from the same contact
+//! segments as the forces, plus the overlap's area, which one clip of a triangle by the other
+//! gives ([`overlap_area`]): one pair costs two passes over three edges, and a clip when the
+//! two touch.
 //!
 //! Flat contact between two triangles with altitudes H_C, H_T onto the contact line gives the
 //! pressure σ = 3 p_n d (1/H_C + 1/H_T), i.e. the penetration d = σ / (3 p_n (1/H_C + 1/H_T))
@@ -107,10 +108,59 @@ impl PairContact {
 struct Pass {
     /// Σ over contactor segments inside the target of ∫ φ_T (x − G_T)·n ds, m².
     flux: f64,
-    /// Σ over the same segments of ½ ∫ x·n ds, m² (their share of the overlap's area).
-    area: f64,
     /// Whether any contactor segment lies inside the target.
     hit: bool,
+}
+
+/// Area of C ∩ T, m², from the area coordinates in T of C's corners (`c_in_t`) and T's twice
+/// area `a2t`: C clipped by the three half-planes λ_i ≥ 0, then the shoelace formula in the
+/// (λ₁, λ₂) plane, which maps to the plane by x = P₀ + λ₁(P₁ − P₀) + λ₂(P₂ − P₀) with
+/// Jacobian a2t.
+///
+/// Why not ½∮ x·n ds over the contact segments the force passes already have: where two
+/// triangles share a line (a crack face and its neighbour's, both pinned to a platen row
+/// at the same height), rounding lets both passes count the shared piece, or neither, and the
+/// contour no longer closes. A nanometre of unclosed contour at 5 cm from the origin
+/// made a 29 J energy out of a sliver of 10⁻¹⁷ m², and through the −E_T ∇λ term a
+/// 5·10⁴ N self-equilibrated force for one step (the granite UCS runs that ended with
+/// `energy_growth_after_peak`). Clipping in T's own coordinates involves no origin and keeps
+/// a sliver a sliver.
+pub fn overlap_area(c_in_t: &[[f64; 3]; 3], a2t: f64) -> f64 {
+    let mut poly = [[0.0; 3]; 6];
+    poly[..3].copy_from_slice(c_in_t);
+    let mut n = 3;
+    for i in 0..3 {
+        let mut out = [[0.0; 3]; 6];
+        let mut m = 0;
+        for k in 0..n {
+            let (p, q) = (poly[k], poly[(k + 1) % n]);
+            if p[i] >= 0.0 {
+                out[m] = p;
+                m += 1;
+            }
+            if (p[i] >= 0.0) != (q[i] >= 0.0) {
+                let t = p[i] / (p[i] - q[i]);
+                let mut r = [0.0; 3];
+                for (j, rj) in r.iter_mut().enumerate() {
+                    *rj = p[j] + t * (q[j] - p[j]);
+                }
+                r[i] = 0.0;
+                out[m] = r;
+                m += 1;
+            }
+        }
+        // A convex polygon cut by a line gains at most one vertex: 3 → 4 → 5 → 6.
+        (poly, n) = (out, m);
+        if n < 3 {
+            return 0.0;
+        }
+    }
+    let mut twice = 0.0;
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        twice += p[1] * q[2] - q[1] * p[2];
+    }
+    (0.5 * twice * a2t).max(0.0)
 }
 
 /// The three edges of contactor `c` against the potential of target `t` (`lam`: area
@@ -235,7 +285,6 @@ fn directed_edges(
         // On a straight segment (x − G)·n and x·n are constant.
         pass.hit = true;
         pass.flux += ((p[0] - g[0]) * m[0] + (p[1] - g[1]) * m[1]) * (ip_w + iq_w);
-        pass.area += 0.5 * (p[0] * m[0] + p[1] * m[1]) * (s1 - s0);
     }
     pass
 }
@@ -267,8 +316,9 @@ pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
     }
     // ∫_Ω φ_T dA by the divergence theorem with the continuous field (x − G_T)·φ_T, whose
     // divergence is 3φ_T − 1 (φ_T is linear with φ_T(G_T) = 1 on each sub-triangle) and which
-    // vanishes on ∂T: ∫_Ω φ_T = (∮_{∂C∩T} φ_T (x − G_T)·n ds + |Ω|)/3.
-    let area = (ab.area + ba.area).max(0.0);
+    // vanishes on ∂T: ∫_Ω φ_T = (∮_{∂C∩T} φ_T (x − G_T)·n ds + |Ω|)/3. The flux is robust
+    // where the triangles share a line (φ_T = 0 there); the area comes from clipping.
+    let area = overlap_area(&a_in_b, a2b);
     let eb = p_n * (ab.flux + area) / 3.0;
     let ea = p_n * (ba.flux + area) / 3.0;
     out.touching = true;

@@ -4,7 +4,7 @@
 //! [`run_scene`] runs one realization end to end: mesh the scene, build the solver, install the
 //! loading frame ([`setup::Frame`]: grips or contact platens, confinement, ramps as solver hooks
 //! and a contact model), step until a stop rule fires, sample the curve, and measure
-//! ([`measure`]). The result carries everything the writers in [`crate::output`] need.
+//! ([`measure()`]). The result carries everything the writers in [`crate::output`] need.
 //!
 //! Stop rules, checked after every sample (interval-averaged, so single-step noise cannot fire
 //! them):

@@ -67,7 +67,7 @@ pub struct AngleStats {
     pub median_deg: f64,
     /// Percentage of triangles whose smallest angle is under 20°.
     pub under_20_percent: f64,
-    /// Counts of per-triangle minimum angles in 5° bins: [0,5), [5,10), …, [55,60].
+    /// Counts of per-triangle minimum angles in 5° bins: `[0,5)`, `[5,10)`, …, `[55,60]`.
     pub histogram_5deg: Vec<u64>,
 }
 

@@ -282,7 +282,7 @@ fn directed_edges(
         out.moment[0] += p_n * len * (ip_w * p[0] + iq_w * q[0]);
         out.moment[1] += p_n * len * (ip_w * p[1] + iq_w * q[1]);
         out.stiffness += p_n * stiff;
-        // On a straight segment (x − G)·n and x·n are constant.
+        // On a straight segment (x − G)·n is constant.
         pass.hit = true;
         pass.flux += ((p[0] - g[0]) * m[0] + (p[1] - g[1]) * m[1]) * (ip_w + iq_w);
     }

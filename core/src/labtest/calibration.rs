@@ -41,11 +41,14 @@
 //! |---|---|---|---|---|---|---|---|
 //! | **GBM (the scenes)** | 10 | **66.3 ± 0.3** | **0.269 ± 0.004** | **205.7 ± 12.7 (6.2 %)** | 10 | **9.04 ± 1.05 (11.7 %)** | **22.8** |
 //! | GBM, re-run after the speed-ups (q = 0.1, mean-transit ramp, Hilbert order) | 10 | 66.3 ± 0.3 | 0.269 ± 0.004 | 205.8 ± 13.0 (6.3 %) | 10 | 9.06 ± 1.04 (11.5 %) | 22.7 |
+//! | GBM, re-run after the contact-area fix | 10 | 66.3 ± 0.3 | 0.269 ± 0.004 | 205.8 ± 13.0 (6.3 %) | 10 | 9.06 ± 1.04 (11.5 %) | 22.7 |
 //! | Lac du Bonnet | | 69 ± 5.8 | 0.26 ± 0.04 | 200 ± 22 (11 %) | | 9.3 ± 1.3 (14 %) | ≈ 21 |
 //!
 //! Every mean lies within one standard deviation of Lac du Bonnet, the CoV of UCS is below the
-//! lab's and UCS/BTS is between 10 and 25. 4 (re-run: 5) of the 10 UCS runs ended with
-//! `energy_growth_after_peak` (their peaks stand). The conventional model with the same laws
+//! lab's and UCS/BTS is between 10 and 25. In the first two batches 4 and 5 of the 10 UCS runs
+//! ended with `energy_growth_after_peak` (their peaks stand): a spurious contact energy where
+//! crack faces share a line, fixed in [`crate::contact::narrow::overlap_area`]. In the third
+//! every run ends at the post-peak drop. The conventional model with the same laws
 //! (`grains.model = "none"`) is compared in the README ("GBM against conventional FDEM").
 
 use crate::scene::{JointLaw, Scene};

@@ -183,8 +183,80 @@ struct NodalInputs<'a> {
     inv_mass: &'a [f64],
 }
 
+/// One node's (or, in lanes, two nodes') central-difference update and energy terms.
+struct NodeStep<R> {
+    /// v^{n+½}, m/s.
+    v1: [R; 2],
+    /// x^{n+1}, m.
+    x1: [R; 2],
+    /// The terms of [`IntegrateSums`] in its field order: kinetic energy, J; damping power
+    /// before and after the update and gravity power before and after, W (unsigned).
+    terms: [R; 5],
+}
+
+/// The update of node(s) with mass `m` (inverse `im`), position `x0`, velocity `v0` (v^{n−½}),
+/// force `f` and its viscous part `fv`: v^{n+½} = v^{n−½} + Δt (f/m + g), x += Δt v^{n+½}, and
+/// the terms the energy budget sums. Written once over [`Real`], so that lanes do exactly the
+/// scalar arithmetic.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn node_step<R: Real, const GRAVITY: bool>(
+    dt: R,
+    g: [R; 2],
+    m: R,
+    im: R,
+    x0: [R; 2],
+    v0: [R; 2],
+    f: [R; 2],
+    fv: [R; 2],
+) -> NodeStep<R> {
+    let zero = R::splat(0.0);
+    let v1 = if GRAVITY {
+        [
+            v0[0] + dt * (f[0] * im + g[0]),
+            v0[1] + dt * (f[1] * im + g[1]),
+        ]
+    } else {
+        [v0[0] + dt * (f[0] * im), v0[1] + dt * (f[1] * im)]
+    };
+    let (gravity_a, gravity_b) = if GRAVITY {
+        (
+            m * (g[0] * v0[0] + g[1] * v0[1]),
+            m * (g[0] * v1[0] + g[1] * v1[1]),
+        )
+    } else {
+        (zero, zero)
+    };
+    NodeStep {
+        v1,
+        x1: [x0[0] + dt * v1[0], x0[1] + dt * v1[1]],
+        terms: [
+            R::splat(0.5) * m * (v0[0] * v1[0] + v0[1] * v1[1]),
+            fv[0] * v0[0] + fv[1] * v0[1],
+            fv[0] * v1[0] + fv[1] * v1[1],
+            gravity_a,
+            gravity_b,
+        ],
+    }
+}
+
+impl IntegrateSums {
+    /// Add one node's [`NodeStep::terms`] (nodes in order keep the sums' bits).
+    #[inline(always)]
+    fn add<const GRAVITY: bool>(&mut self, [k, da, db, ga, gb]: [f64; 5]) {
+        self.kinetic += k;
+        self.damping_a -= da;
+        self.damping_b -= db;
+        if GRAVITY {
+            self.gravity_a += ga;
+            self.gravity_b += gb;
+        }
+    }
+}
+
 /// Central differences over one chunk of nodes, with its energy sums. `GRAVITY` false skips the
-/// gravity work (zero then) when g = 0, the usual case.
+/// gravity work (zero then) when g = 0, the usual case. Two nodes per vector in lanes; the sums
+/// still take one node after the other, so the bits are those of a node-by-node loop.
 #[inline(always)]
 fn integrate_chunk<const GRAVITY: bool>(
     dt: f64,
@@ -200,52 +272,42 @@ fn integrate_chunk<const GRAVITY: bool>(
     let (fx, fy, fvx, fvy) = (&n.fx[..len], &n.fy[..len], &n.fvx[..len], &n.fvy[..len]);
     let (mass, inv_mass) = (&n.mass[..len], &n.inv_mass[..len]);
     let (y, vx, vy) = (&mut y[..len], &mut vx[..len], &mut vy[..len]);
-    let mut start = 0;
-    if !GRAVITY {
-        // Two nodes per vector in lanes; the sums still take one node after the other.
-        let (dt2, half) = (F2::splat(dt), F2::splat(0.5));
-        while start + 2 <= len {
-            let i = start;
-            let l = |a: &[f64]| F2([a[i], a[i + 1]]);
-            let (m, im) = (l(mass), l(inv_mass));
-            let (v0x, v0y) = (l(vx), l(vy));
-            let (v1x, v1y) = (v0x + dt2 * (l(fx) * im), v0y + dt2 * (l(fy) * im));
-            let kinetic = half * m * (v0x * v1x + v0y * v1y);
-            let (fvx_i, fvy_i) = (l(fvx), l(fvy));
-            let damping_a = fvx_i * v0x + fvy_i * v0y;
-            let damping_b = fvx_i * v1x + fvy_i * v1y;
-            for lane in 0..2 {
-                s.kinetic += kinetic.0[lane];
-                s.damping_a -= damping_a.0[lane];
-                s.damping_b -= damping_b.0[lane];
-            }
-            let (x1, y1) = (l(x) + dt2 * v1x, l(y) + dt2 * v1y);
-            [vx[i], vx[i + 1]] = v1x.0;
-            [vy[i], vy[i + 1]] = v1y.0;
-            [x[i], x[i + 1]] = x1.0;
-            [y[i], y[i + 1]] = y1.0;
-            start += 2;
+    let mut i = 0;
+    while i + 2 <= len {
+        let l = |a: &[f64]| F2([a[i], a[i + 1]]);
+        let r = node_step::<F2, GRAVITY>(
+            F2::splat(dt),
+            [F2::splat(gx), F2::splat(gy)],
+            l(mass),
+            l(inv_mass),
+            [l(x), l(y)],
+            [l(vx), l(vy)],
+            [l(fx), l(fy)],
+            [l(fvx), l(fvy)],
+        );
+        for lane in 0..2 {
+            s.add::<GRAVITY>(r.terms.map(|t| t.0[lane]));
         }
+        [vx[i], vx[i + 1]] = r.v1[0].0;
+        [vy[i], vy[i + 1]] = r.v1[1].0;
+        [x[i], x[i + 1]] = r.x1[0].0;
+        [y[i], y[i + 1]] = r.x1[1].0;
+        i += 2;
     }
-    for i in start..len {
-        let (m, im) = (mass[i], inv_mass[i]);
-        let (v0x, v0y) = (vx[i], vy[i]);
-        let (v1x, v1y) = if GRAVITY {
-            (v0x + dt * (fx[i] * im + gx), v0y + dt * (fy[i] * im + gy))
-        } else {
-            (v0x + dt * (fx[i] * im), v0y + dt * (fy[i] * im))
-        };
-        s.kinetic += 0.5 * m * (v0x * v1x + v0y * v1y);
-        s.damping_a -= fvx[i] * v0x + fvy[i] * v0y;
-        s.damping_b -= fvx[i] * v1x + fvy[i] * v1y;
-        if GRAVITY {
-            s.gravity_a += m * (gx * v0x + gy * v0y);
-            s.gravity_b += m * (gx * v1x + gy * v1y);
-        }
-        vx[i] = v1x;
-        vy[i] = v1y;
-        x[i] += dt * v1x;
-        y[i] += dt * v1y;
+    if i < len {
+        let r = node_step::<f64, GRAVITY>(
+            dt,
+            [gx, gy],
+            mass[i],
+            inv_mass[i],
+            [x[i], y[i]],
+            [vx[i], vy[i]],
+            [fx[i], fy[i]],
+            [fvx[i], fvy[i]],
+        );
+        s.add::<GRAVITY>(r.terms);
+        [vx[i], vy[i]] = r.v1;
+        [x[i], y[i]] = r.x1;
     }
     s
 }
@@ -1268,25 +1330,49 @@ mod tests {
             mass: &mass,
             inv_mass: &inv_mass,
         };
-        let (mut x, mut y, mut vx, mut vy) = (x0.clone(), y0.clone(), vx0.clone(), vy0.clone());
-        let sums =
-            integrate_chunk::<false>(dt, [0.0, 0.0], &inputs, &mut x, &mut y, &mut vx, &mut vy);
-        // The scalar central-difference update and sums, node after node.
-        let (mut kinetic, mut damping_a, mut damping_b) = (0.0, 0.0, 0.0);
-        for i in 0..n {
-            let v1x = vx0[i] + dt * (fx[i] * inv_mass[i]);
-            let v1y = vy0[i] + dt * (fy[i] * inv_mass[i]);
-            kinetic += 0.5 * mass[i] * (vx0[i] * v1x + vy0[i] * v1y);
-            damping_a -= fvx[i] * vx0[i] + fvy[i] * vy0[i];
-            damping_b -= fvx[i] * v1x + fvy[i] * v1y;
-            assert_eq!(vx[i].to_bits(), v1x.to_bits(), "vx {i}");
-            assert_eq!(vy[i].to_bits(), v1y.to_bits(), "vy {i}");
-            assert_eq!(x[i].to_bits(), (x0[i] + dt * v1x).to_bits(), "x {i}");
-            assert_eq!(y[i].to_bits(), (y0[i] + dt * v1y).to_bits(), "y {i}");
+        for g in [[0.0, 0.0], [0.3, -9.81]] {
+            let mut state = (x0.clone(), y0.clone(), vx0.clone(), vy0.clone());
+            let (x, y, vx, vy) = (&mut state.0, &mut state.1, &mut state.2, &mut state.3);
+            let sums = if g == [0.0, 0.0] {
+                integrate_chunk::<false>(dt, g, &inputs, x, y, vx, vy)
+            } else {
+                integrate_chunk::<true>(dt, g, &inputs, x, y, vx, vy)
+            };
+            // The scalar central-difference update and sums, node after node.
+            let mut want = IntegrateSums::default();
+            for i in 0..n {
+                let (ax, ay) = (fx[i] * inv_mass[i], fy[i] * inv_mass[i]);
+                let (v1x, v1y) = if g == [0.0, 0.0] {
+                    (vx0[i] + dt * ax, vy0[i] + dt * ay)
+                } else {
+                    (vx0[i] + dt * (ax + g[0]), vy0[i] + dt * (ay + g[1]))
+                };
+                want.kinetic += 0.5 * mass[i] * (vx0[i] * v1x + vy0[i] * v1y);
+                want.damping_a -= fvx[i] * vx0[i] + fvy[i] * vy0[i];
+                want.damping_b -= fvx[i] * v1x + fvy[i] * v1y;
+                if g != [0.0, 0.0] {
+                    want.gravity_a += mass[i] * (g[0] * vx0[i] + g[1] * vy0[i]);
+                    want.gravity_b += mass[i] * (g[0] * v1x + g[1] * v1y);
+                }
+                assert_eq!(vx[i].to_bits(), v1x.to_bits(), "vx {i}, g {g:?}");
+                assert_eq!(vy[i].to_bits(), v1y.to_bits(), "vy {i}, g {g:?}");
+                assert_eq!(
+                    x[i].to_bits(),
+                    (x0[i] + dt * v1x).to_bits(),
+                    "x {i}, g {g:?}"
+                );
+                assert_eq!(
+                    y[i].to_bits(),
+                    (y0[i] + dt * v1y).to_bits(),
+                    "y {i}, g {g:?}"
+                );
+            }
+            assert_eq!(sums.kinetic.to_bits(), want.kinetic.to_bits());
+            assert_eq!(sums.damping_a.to_bits(), want.damping_a.to_bits());
+            assert_eq!(sums.damping_b.to_bits(), want.damping_b.to_bits());
+            assert_eq!(sums.gravity_a.to_bits(), want.gravity_a.to_bits());
+            assert_eq!(sums.gravity_b.to_bits(), want.gravity_b.to_bits());
         }
-        assert_eq!(sums.kinetic.to_bits(), kinetic.to_bits());
-        assert_eq!(sums.damping_a.to_bits(), damping_a.to_bits());
-        assert_eq!(sums.damping_b.to_bits(), damping_b.to_bits());
     }
 
     #[test]

@@ -22,9 +22,9 @@
 //! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
 //! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
 //! with a note; a run that fails is reported as failed. `--resume` reuses the runs an earlier
-//! study of the same scenes left in DIR, made by this very build (`<run>/build.txt`). `--jobs N` runs N at once; each run is
-//! deterministic on its own, so the results do not depend on N (wall times do, when N × threads
-//! exceeds the cores).
+//! study of the same scenes left in DIR, made by this very build (`<run>/build.txt`). `--jobs N`
+//! runs N at once; each run is deterministic on its own, so the results do not depend on N (wall
+//! times do, when N × threads exceeds the cores).
 
 use std::fmt::Write as _;
 use std::fs;
@@ -260,15 +260,15 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The summary a previous study left in `dir`, when it ran `scene` on this core version.
+/// The summary a previous study left in `dir`, when this same build (its [`build_id`], which
+/// names the core version too) ran `scene` there.
 fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Summary> {
+    if fs::read_to_string(dir.join(BUILD_FILE)).ok()? != build {
+        return None;
+    }
     let text = fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: Summary = serde_json::from_str(&text).ok()?;
-    let same_build = fs::read_to_string(dir.join(BUILD_FILE)).ok()? == build;
-    (same_build
-        && summary.scene == scene.to_value()
-        && summary.core_version == grainfrac_core::summary::CORE_VERSION)
-        .then_some(summary)
+    (summary.scene == scene.to_value()).then_some(summary)
 }
 
 /// The file in a run's directory that names the build that made it (see [`build_id`]).

@@ -5,7 +5,8 @@
 //! velocity); nodal forces are pushed into the [`Loads`] buffer every step. The solver accounts
 //! the work of both (PHYSICS.md §7.8) and reports each BC's reaction.
 
-use super::{Platen, Solver};
+use super::{Platen, Solver, SolverError};
+use crate::summary::StopReason;
 
 /// A coordinate axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -69,8 +70,8 @@ pub struct Loads {
 pub enum Control {
     /// Go on.
     Continue,
-    /// Stop, for this reason (e.g. `post_peak_drop`).
-    Stop(String),
+    /// Stop, for this reason (e.g. [`StopReason::PostPeakDrop`]).
+    Stop(StopReason),
 }
 
 /// A pluggable stage: default methods do nothing.
@@ -85,6 +86,115 @@ pub trait Hook: Send {
     fn end_of_step(&mut self, _solver: &Solver) -> Control {
         Control::Continue
     }
+
+    /// The instability check found more energy stored and dissipated than was put in:
+    /// `error` is the [`SolverError::EnergyGrowth`] the step fails with. The step is integrated
+    /// and its budget is in [`Solver::energy`], but it is not counted ([`Solver::steps`] and
+    /// [`Solver::time_s`] stay) and no `end_of_step` runs for it. Return
+    /// `Some(reason)` to end the run there cleanly instead ([`Solver::run`] then reports
+    /// [`super::RunEnd::Stopped`]); with `None` from every hook the error stands.
+    fn energy_growth(&mut self, _solver: &Solver, _error: &SolverError) -> Option<StopReason> {
+        None
+    }
+}
+
+/// The nodal fields loads and constraints act on (a view of the solver's).
+pub(super) struct LoadedNodes<'a> {
+    pub(super) fx: &'a mut [f64],
+    pub(super) fy: &'a mut [f64],
+    pub(super) vx: &'a [f64],
+    pub(super) vy: &'a [f64],
+    pub(super) mass: &'a [f64],
+    pub(super) inv_mass: &'a [f64],
+}
+
+/// Running sums of the power of loads and constraints at the velocities before and after the
+/// step's update, W: ½Δt times each is a half of the step's work (PHYSICS.md §7.8).
+#[derive(Debug, Clone, Copy, Default)]
+struct PowerSums {
+    before: f64,
+    after: f64,
+}
+
+impl Loads {
+    /// Apply this step's loads to the forces `nodes.fx`, `fy` (N) and return their work halves
+    /// (before, after x^n), J: nodal loads are added, each velocity constraint then replaces the
+    /// force on its nodes by the one that reaches its velocity, and the platens move with the
+    /// velocity the hooks set (`platen_prev`: each platen's velocity in the previous step, m/s,
+    /// updated). `dt` in s, `gravity` in m/s².
+    pub(super) fn apply(
+        &mut self,
+        mut nodes: LoadedNodes<'_>,
+        dt: f64,
+        gravity: [f64; 2],
+        platen_prev: &mut [[f64; 2]],
+    ) -> (f64, f64) {
+        let mut power = PowerSums::default();
+        for l in &self.nodal {
+            let n = l.node as usize;
+            nodes.fx[n] += l.fx;
+            nodes.fy[n] += l.fy;
+        }
+        for bc in &mut self.bcs {
+            bc.enforce(&mut nodes, dt, gravity, &mut power);
+        }
+        let [gx, gy] = gravity;
+        for l in &self.nodal {
+            let n = l.node as usize;
+            let im = nodes.inv_mass[n];
+            let (v0x, v0y) = (nodes.vx[n], nodes.vy[n]);
+            let (v1x, v1y) = (
+                v0x + dt * (nodes.fx[n] * im + gx),
+                v0y + dt * (nodes.fy[n] * im + gy),
+            );
+            power.before += l.fx * v0x + l.fy * v0y;
+            power.after += l.fx * v1x + l.fy * v1y;
+        }
+        for (pl, prev) in self.platens.iter_mut().zip(platen_prev) {
+            advance_platen(pl, prev, dt, &mut power);
+        }
+        (0.5 * dt * power.before, 0.5 * dt * power.after)
+    }
+}
+
+impl VelocityBc {
+    /// Replace the force on the constrained nodes by the one that takes v^{n−½} to the prescribed
+    /// v^{n+½}; the difference is the reaction, summed into `reaction_n`, and its power is added
+    /// to `power`.
+    fn enforce(
+        &mut self,
+        nodes: &mut LoadedNodes<'_>,
+        dt: f64,
+        [gx, gy]: [f64; 2],
+        power: &mut PowerSums,
+    ) {
+        self.reaction_n = 0.0;
+        let (f, v, g) = match self.axis {
+            Axis::X => (&mut *nodes.fx, nodes.vx, gx),
+            Axis::Y => (&mut *nodes.fy, nodes.vy, gy),
+        };
+        for &node in &self.nodes {
+            let n = node as usize;
+            let m = nodes.mass[n];
+            // The force that takes v^{n−½} to the prescribed v^{n+½}; the BC supplies the rest.
+            let needed = m * (self.velocity_m_s - v[n]) / dt - m * g;
+            let reaction = needed - f[n];
+            f[n] = needed;
+            self.reaction_n += reaction;
+            power.before += reaction * v[n];
+            power.after += reaction * self.velocity_m_s;
+        }
+    }
+}
+
+/// Platens: the specimen feels −force; they move with the velocity the hooks set.
+fn advance_platen(pl: &mut Platen, prev: &mut [f64; 2], dt: f64, power: &mut PowerSums) {
+    let f = [-pl.force[0], -pl.force[1]];
+    power.before += f[0] * prev[0] + f[1] * prev[1];
+    power.after += f[0] * pl.velocity[0] + f[1] * pl.velocity[1];
+    pl.point[0] += dt * pl.velocity[0];
+    pl.point[1] += dt * pl.velocity[1];
+    *prev = pl.velocity;
 }
 
 /// The smooth start of PHYSICS.md §6: ½(1 − cos(πt/T)) rising from 0 to 1 over `ramp_s`, then 1

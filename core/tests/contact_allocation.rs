@@ -9,7 +9,7 @@
 mod common;
 
 use common::Rng;
-use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState, Platen};
 use grainfrac_core::topology::{FdemMesh, structured_rectangle};
 #[test]
 fn compute_is_allocation_free_after_warm_up() {
@@ -44,7 +44,11 @@ fn compute_is_allocation_free_after_warm_up() {
         Platen::new([0.0, -1.0], [0.0, 0.4 - 1e-4], 0.5),
     ];
     for _ in 0..5 {
-        cs.compute(&x, &y, &v, &v, 1e-6, &mut fx, &mut fy, &mut platens);
+        cs.compute(
+            NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+            1e-6,
+            &mut platens,
+        );
     }
     let before = cs.buffer_capacity();
     let mut searches = 0;
@@ -53,7 +57,11 @@ fn compute_is_allocation_free_after_warm_up() {
         for i in n / 2..n {
             x[i] += 1e-3 * h * (s % 3) as f64;
         }
-        let st = cs.compute(&x, &y, &v, &v, 1e-6, &mut fx, &mut fy, &mut platens);
+        let st = cs.compute(
+            NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+            1e-6,
+            &mut platens,
+        );
         searches += st.searched as usize;
     }
     assert!(

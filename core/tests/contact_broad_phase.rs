@@ -11,7 +11,7 @@
 mod common;
 
 use common::{Rng, blocks};
-use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState, Platen};
 use grainfrac_core::topology::{FdemMesh, Triangulation, structured_rectangle};
 
 fn params(skin: f64) -> ContactParams {
@@ -130,9 +130,17 @@ fn breaks_update_the_list_without_a_search_and_change_no_force() {
         let y: Vec<f64> = (0..n).map(|i| mesh.node_y[i] + a * dir[i][1]).collect();
         let (mut f1x, mut f1y) = (vec![0.0; n], vec![0.0; n]);
         let (mut f2x, mut f2y) = (vec![0.0; n], vec![0.0; n]);
-        let r1 = incremental.compute(&x, &y, &v, &v, 1e-6, &mut f1x, &mut f1y, &mut []);
+        let r1 = incremental.compute(
+            NodalState::new(&x, &y, &v, &v, &mut f1x, &mut f1y),
+            1e-6,
+            &mut [],
+        );
         fresh.search(&x, &y);
-        let r2 = fresh.compute(&x, &y, &v, &v, 1e-6, &mut f2x, &mut f2y, &mut []);
+        let r2 = fresh.compute(
+            NodalState::new(&x, &y, &v, &v, &mut f2x, &mut f2y),
+            1e-6,
+            &mut [],
+        );
         let must = incremental.brute_force_pairs_within(&x, &y, 0.0);
         let listed = incremental.pairs();
         for p in &must {
@@ -167,13 +175,8 @@ fn intact_joints_hold_pairs_out_and_a_block_at_rest_feels_no_contact() {
     let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
     let v = vec![0.0; n];
     let step = cs.compute(
-        &mesh.node_x,
-        &mesh.node_y,
-        &v,
-        &v,
+        NodalState::new(&mesh.node_x, &mesh.node_y, &v, &v, &mut fx, &mut fy),
         1e-6,
-        &mut fx,
-        &mut fy,
         &mut [],
     );
     // Listed pairs are never neighbours: no shared vertex (node copies joined by joints).
@@ -207,13 +210,8 @@ fn intact_joints_hold_pairs_out_and_a_block_at_rest_feels_no_contact() {
     assert_eq!(cs.candidates().len(), after);
     assert!(after >= before);
     let step = cs.compute(
-        &mesh.node_x,
-        &mesh.node_y,
-        &v,
-        &v,
+        NodalState::new(&mesh.node_x, &mesh.node_y, &v, &v, &mut fx, &mut fy),
         1e-6,
-        &mut fx,
-        &mut fy,
         &mut [],
     );
     let [ta, tb] = mesh.coh_tris[c];
@@ -240,13 +238,8 @@ fn verlet_list_is_reused_until_motion_exceeds_the_skin() {
     let mut first_rerun = None;
     for s in 0..150 {
         let st = cs.compute(
-            &x,
-            &y,
-            &vx,
-            &vy,
+            NodalState::new(&x, &y, &vx, &vy, &mut fx, &mut fy),
             1e-6,
-            &mut fx,
-            &mut fy,
             &mut [] as &mut [Platen],
         );
         if s > 0 && st.searched && first_rerun.is_none() {
@@ -283,7 +276,11 @@ fn intact_block_under_random_strain_feels_no_contact() {
     let n = mesh.n_nodes();
     let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
     let v = vec![0.0; n];
-    let st = cs.compute(&x, &y, &v, &v, 1e-6, &mut fx, &mut fy, &mut []);
+    let st = cs.compute(
+        NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+        1e-6,
+        &mut [],
+    );
     assert!(st.pairs > 0);
     assert_eq!(st.touching, 0);
     assert!(fx.iter().chain(&fy).all(|f| *f == 0.0));

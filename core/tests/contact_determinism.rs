@@ -10,7 +10,7 @@
 mod common;
 
 use common::Rng;
-use grainfrac_core::contact::{ContactParams, ContactStep, ContactSystem, Platen};
+use grainfrac_core::contact::{ContactParams, ContactStep, ContactSystem, NodalState, Platen};
 use grainfrac_core::topology::{FdemMesh, structured_rectangle};
 use std::time::Instant;
 
@@ -71,7 +71,11 @@ fn run(seed: u64) -> (Vec<f64>, Vec<f64>, Vec<ContactStep>, [Platen; 2]) {
     // Several steps so the stored slips matter.
     for _ in 0..5 {
         fx.iter_mut().chain(fy.iter_mut()).for_each(|f| *f = 0.0);
-        steps.push(cs.compute(&x, &y, &vx, &vy, 1e-5, &mut fx, &mut fy, &mut pl));
+        steps.push(cs.compute(
+            NodalState::new(&x, &y, &vx, &vy, &mut fx, &mut fy),
+            1e-5,
+            &mut pl,
+        ));
     }
     (fx, fy, steps, pl)
 }
@@ -109,7 +113,11 @@ fn thread_count_does_not_change_a_bit() {
             let mut pl = platens(0.4);
             let mut steps = Vec::new();
             for _ in 0..3 {
-                steps.push(cs.compute(&x, &y, &v, &v, 1e-5, &mut fx, &mut fy, &mut pl));
+                steps.push(cs.compute(
+                    NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+                    1e-5,
+                    &mut pl,
+                ));
             }
             let bits: Vec<u64> = fx.iter().chain(&fy).map(|f| f.to_bits()).collect();
             (bits, steps)
@@ -131,14 +139,22 @@ fn forty_thousand_candidates_search_matches_brute_force_and_is_timed() {
     let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
     let mut pl = platens(1.0);
     let t0 = Instant::now();
-    let first = cs.compute(&x, &y, &v, &v, 1e-7, &mut fx, &mut fy, &mut pl);
+    let first = cs.compute(
+        NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+        1e-7,
+        &mut pl,
+    );
     let t_search = t0.elapsed();
     assert!(first.searched);
     let reps = 20;
     let t1 = Instant::now();
     let mut last = first;
     for _ in 0..reps {
-        last = cs.compute(&x, &y, &v, &v, 1e-7, &mut fx, &mut fy, &mut pl);
+        last = cs.compute(
+            NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+            1e-7,
+            &mut pl,
+        );
     }
     let t_step = t1.elapsed() / reps;
     assert!(!last.searched);

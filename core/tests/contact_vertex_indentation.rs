@@ -13,7 +13,7 @@
 mod common;
 
 use common::blocks;
-use grainfrac_core::contact::{ContactParams, ContactSystem};
+use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState};
 use grainfrac_core::topology::{FdemMesh, Triangulation};
 
 #[test]
@@ -65,13 +65,8 @@ fn needle_into_a_vertex_only_triangle_is_resisted() {
     let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
     let v = vec![0.0; n];
     let st = cs.compute(
-        &mesh.node_x,
-        &mesh.node_y,
-        &v,
-        &v,
+        NodalState::new(&mesh.node_x, &mesh.node_y, &v, &v, &mut fx, &mut fy),
         1e-6,
-        &mut fx,
-        &mut fy,
         &mut [],
     );
     // The needle crosses the surface at the vertex, so it grazes every fan triangle there, but

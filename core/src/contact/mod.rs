@@ -23,7 +23,7 @@
 //! the same input on any thread count.
 //!
 //! ```
-//! use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+//! use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState, Platen};
 //! use grainfrac_core::topology::{FdemMesh, structured_rectangle};
 //!
 //! let mesh = FdemMesh::from_triangulation(&structured_rectangle(0.4, 0.2, 4, 2));
@@ -35,7 +35,8 @@
 //! let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
 //! let v = vec![0.0; n];
 //! // Each step: internal forces into fx, fy; activate_broken(&mesh, c) for joints that broke;
-//! let step = contact.compute(&mesh.node_x, &mesh.node_y, &v, &v, 1e-7, &mut fx, &mut fy, &mut platens);
+//! let nodes = NodalState::new(&mesh.node_x, &mesh.node_y, &v, &v, &mut fx, &mut fy);
+//! let step = contact.compute(nodes, 1e-7, &mut platens);
 //! // ... then v += f/m·dt, x += v·dt. The platen's reaction is the measured load:
 //! // p_n·δ per bottom edge (4 of them), plus a sliver of the two side edges.
 //! assert!((platens[0].force[1] / (-1e10 * 1e-6 * 4.0) - 1.0).abs() < 1e-5);
@@ -47,6 +48,7 @@ pub mod exclusion;
 pub mod friction;
 pub mod narrow;
 pub mod platen;
+mod verlet;
 
 pub use platen::Platen;
 
@@ -81,6 +83,46 @@ impl Default for ContactParams {
             tangential_ratio: 0.1,
             friction: 0.5,
             skin_m: 0.0,
+        }
+    }
+}
+
+/// The nodal state contact reads and the force buffers it adds into: one view of the caller's
+/// structure-of-arrays, every slice indexed by node.
+#[derive(Debug)]
+pub struct NodalState<'a> {
+    /// Positions x, m.
+    pub x: &'a [f64],
+    /// Positions y, m.
+    pub y: &'a [f64],
+    /// Velocities x (the half-step ones of the integrator), m/s.
+    pub vx: &'a [f64],
+    /// Velocities y, m/s.
+    pub vy: &'a [f64],
+    /// Forces x, N per m: contact ADDS into them.
+    pub fx: &'a mut [f64],
+    /// Forces y, N per m.
+    pub fy: &'a mut [f64],
+}
+
+impl<'a> NodalState<'a> {
+    /// A view of positions `x`, `y` (m), velocities `vx`, `vy` (m/s) and forces `fx`, `fy` (N
+    /// per m).
+    pub fn new(
+        x: &'a [f64],
+        y: &'a [f64],
+        vx: &'a [f64],
+        vy: &'a [f64],
+        fx: &'a mut [f64],
+        fy: &'a mut [f64],
+    ) -> Self {
+        NodalState {
+            x,
+            y,
+            vx,
+            vy,
+            fx,
+            fy,
         }
     }
 }
@@ -319,197 +361,16 @@ impl ContactSystem {
         [[x[n], y[n]], [x[n + 1], y[n + 1]], [x[n + 2], y[n + 2]]]
     }
 
-    /// Appends the bounding circles of triangles `tris` at positions `x`, `y` to `c`.
-    fn push_circles(c: &mut Circles, tris: &[u32], x: &[f64], y: &[f64]) {
-        for &t in tris {
-            let p = Self::corners(x, y, t as usize);
-            let gx = (p[0][0] + p[1][0] + p[2][0]) / 3.0;
-            let gy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
-            let r2 = p
-                .iter()
-                .map(|q| (q[0] - gx).powi(2) + (q[1] - gy).powi(2))
-                .fold(0.0, f64::max);
-            c.cx.push(gx);
-            c.cy.push(gy);
-            c.r.push(r2.sqrt());
-        }
-    }
-
-    /// Records positions `x`, `y` of the nodes of the candidates from index `from` on as their
-    /// reference for the skin test.
-    fn mark_searched(&mut self, from: usize, x: &[f64], y: &[f64]) {
-        for &t in &self.candidates[from..] {
-            for n in FdemMesh::tri_nodes(t as usize) {
-                self.x_search[n] = x[n];
-                self.y_search[n] = y[n];
-            }
-        }
-    }
-
-    /// The brute-force reference list for positions `x`, `y`: every allowed candidate pair
-    /// whose skin-grown bounding circles overlap, sorted (for tests of the broad phase).
-    pub fn brute_force_pairs(&self, x: &[f64], y: &[f64]) -> Vec<(u32, u32)> {
-        self.brute_force_pairs_within(x, y, self.params.skin_m)
-    }
-
-    /// As [`ContactSystem::brute_force_pairs`] with circles grown by `skin` (m) instead of the
-    /// parameter's: with `skin` = 0, the pairs that every valid Verlet list must hold.
-    pub fn brute_force_pairs_within(&self, x: &[f64], y: &[f64], skin: f64) -> Vec<(u32, u32)> {
-        let mut circles = Circles::default();
-        Self::push_circles(&mut circles, &self.candidates, x, y);
-        let (cands, bonds) = (&self.candidates, &self.bonds);
-        let mut out: Vec<(u32, u32)> = broad::brute_force(&circles, skin, |i, j| {
-            bonds.may_touch(cands[i] as usize, cands[j] as usize)
-        })
-        .into_iter()
-        .map(|(i, j)| {
-            let (a, b) = (cands[i as usize], cands[j as usize]);
-            (a.min(b), a.max(b))
-        })
-        .collect();
-        out.sort_unstable();
-        out
-    }
-
-    /// Rerun the broad phase at positions `x`, `y`, keeping the stored slip of surviving pairs.
-    pub fn search(&mut self, x: &[f64], y: &[f64]) {
-        self.circles.cx.clear();
-        self.circles.cy.clear();
-        self.circles.r.clear();
-        Self::push_circles(&mut self.circles, &self.candidates, x, y);
-        self.n_gridded = self.candidates.len();
-        self.dirty.clear();
-        self.scratch_pairs.clear();
-        let (cands, bonds) = (&self.candidates, &self.bonds);
-        self.grid.search(
-            &self.circles,
-            self.params.skin_m,
-            self.r_cells,
-            |i, j| bonds.may_touch(cands[i] as usize, cands[j] as usize),
-            &mut self.scratch_pairs,
-        );
-        for p in self.scratch_pairs.iter_mut() {
-            let (a, b) = (cands[p.0 as usize], cands[p.1 as usize]);
-            *p = (a.min(b), a.max(b));
-        }
-        self.scratch_pairs.sort_unstable();
-        self.merge_pairs(false);
-        self.mark_searched(0, x, y);
-        self.needs_search = false;
-        self.searches += 1;
-    }
-
-    /// Brings the list up to date after joints broke, without a search: the circles of the new
-    /// candidates (at `x`, `y`, which become their reference for the skin test) and, for every
-    /// dirty triangle, its partners among the gridded circles (by the last search's grid) and
-    /// the circles added since. Every circle stays at its own reference positions, and each
-    /// node is tested against its own reference, so the Verlet guarantee holds as after a
-    /// full search. Returns false, changing no pair, when a full search is needed instead: a new
-    /// circle larger than the grid's cells allow, or so many added circles that testing them
-    /// one by one would cost more than a search.
-    fn update(&mut self, x: &[f64], y: &[f64]) -> bool {
-        let from = self.circles.r.len();
-        Self::push_circles(&mut self.circles, &self.candidates[from..], x, y);
-        self.mark_searched(from, x, y);
-        let added = self.candidates.len() - self.n_gridded;
-        if added > (self.n_gridded / 4).max(128) {
-            return false;
-        }
-        self.dirty.sort_unstable();
-        self.dirty.dedup();
-        self.scratch_pairs.clear();
-        let (cands, index, bonds) = (&self.candidates, &self.cand_index, &self.bonds);
-        let (circles, grid, skin) = (&self.circles, &self.grid, self.params.skin_m);
-        let out = &mut self.scratch_pairs;
-        let mut consider = |i: usize, j: usize| {
-            if i != j && circles.near(i, j, skin) {
-                let (a, b) = (cands[i], cands[j]);
-                if bonds.may_touch(a as usize, b as usize) {
-                    out.push((a.min(b), a.max(b)));
-                }
-            }
-        };
-        for &t in &self.dirty {
-            let i = index[t as usize] as usize;
-            if i == u32::MAX as usize {
-                continue;
-            }
-            let (cx, cy, r) = (circles.cx[i], circles.cy[i], circles.r[i]);
-            if !grid.for_each_near(cx, cy, r, |j| consider(i, j)) {
-                return false;
-            }
-            for j in self.n_gridded..circles.r.len() {
-                consider(i, j);
-            }
-        }
-        self.dirty.clear();
-        self.scratch_pairs.sort_unstable();
-        self.scratch_pairs.dedup();
-        self.merge_pairs(true);
-        self.updates += 1;
-        true
-    }
-
-    /// Replaces the list by the sorted `scratch_pairs` (`keep`: false) or by the union of both
-    /// (`keep`: true), carrying over the stored slip of pairs already listed (new pairs start
-    /// at 0).
-    fn merge_pairs(&mut self, keep: bool) {
-        std::mem::swap(&mut self.pairs, &mut self.old_pairs);
-        std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
-        self.pairs.clear();
-        self.pair_slip.clear();
-        let (old, new) = (&self.old_pairs, &self.scratch_pairs);
-        let (mut i, mut j) = (0, 0);
-        while i < old.len() || j < new.len() {
-            let take_old = j == new.len() || (i < old.len() && old[i] <= new[j]);
-            if take_old {
-                let same = j < new.len() && old[i] == new[j];
-                if keep || same {
-                    self.pairs.push(old[i]);
-                    self.pair_slip.push(self.old_slip[i]);
-                }
-                j += same as usize;
-                i += 1;
-            } else {
-                self.pairs.push(new[j]);
-                self.pair_slip.push(0.0);
-                j += 1;
-            }
-        }
-        // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
-        let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
-        if spare < live {
-            self.old_pairs.reserve_exact(live - self.old_pairs.len());
-            self.old_slip.reserve_exact(live - self.old_slip.len());
-        }
-    }
-
-    /// Whether the node of some listed candidate (one with a circle; those added since get
-    /// theirs in the next update) has moved more than the skin from its reference.
-    fn moved_beyond_skin(&self, x: &[f64], y: &[f64]) -> bool {
-        let s2 = self.params.skin_m * self.params.skin_m;
-        self.candidates[..self.circles.r.len()].iter().any(|&t| {
-            FdemMesh::tri_nodes(t as usize).into_iter().any(|n| {
-                let (dx, dy) = (x[n] - self.x_search[n], y[n] - self.y_search[n]);
-                dx * dx + dy * dy > s2
-            })
-        })
-    }
-
-    /// One contact step at current positions `x`, `y` (m) and velocities `vx`, `vy` (m/s)
-    /// with time step `dt` (s): ADDS the contact forces (N per m) into `fx`, `fy`, writes each
-    /// platen's reaction into `platens[i].force`, and reports energies.
+    /// One contact step at the current positions and velocities of `nodes` with time step `dt`
+    /// (s): ADDS the contact forces (N per m) into `nodes.fx`, `nodes.fy`, writes each platen's
+    /// reaction into `platens[i].force`, and reports energies.
     pub fn compute(
         &mut self,
-        x: &[f64],
-        y: &[f64],
-        vx: &[f64],
-        vy: &[f64],
+        mut nodes: NodalState<'_>,
         dt: f64,
-        fx: &mut [f64],
-        fy: &mut [f64],
         platens: &mut [Platen],
     ) -> ContactStep {
+        let (x, y) = (nodes.x, nodes.y);
         let mut step = ContactStep::default();
         if self.needs_search || self.moved_beyond_skin(x, y) {
             self.search(x, y);
@@ -551,9 +412,10 @@ impl ContactSystem {
             let live = &self.live[start..end];
             let slips = &mut self.live_slip[start..end];
             let pairs = &self.pairs;
+            let state = &nodes;
             let work = |((r, &k), slip): ((&mut PairResult, &u32), &mut f64)| {
                 let (a, b) = pairs[k as usize];
-                *r = pair_step(&p, x, y, vx, vy, a as usize, b as usize, dt, slip);
+                *r = pair_step(&p, state, a as usize, b as usize, dt, slip);
             };
             if live.len() < PARALLEL_MIN {
                 // Too little work to be worth waking the pool (same function, same bits).
@@ -581,75 +443,16 @@ impl ContactSystem {
                 let (a, b) = self.pairs[k as usize];
                 let (a, b) = (a as usize, b as usize);
                 for i in 0..3 {
-                    fx[3 * a + i] += r.fa[i][0];
-                    fy[3 * a + i] += r.fa[i][1];
-                    fx[3 * b + i] += r.fb[i][0];
-                    fy[3 * b + i] += r.fb[i][1];
+                    nodes.fx[3 * a + i] += r.fa[i][0];
+                    nodes.fy[3 * a + i] += r.fa[i][1];
+                    nodes.fx[3 * b + i] += r.fb[i][0];
+                    nodes.fy[3 * b + i] += r.fb[i][1];
                 }
             }
             start = end;
         }
-        self.platens(x, y, vx, vy, dt, fx, fy, platens, &mut step);
+        self.platens(&mut nodes, dt, platens, &mut step);
         step
-    }
-
-    /// Every candidate edge against every platen (see [`platen`]).
-    fn platens(
-        &mut self,
-        x: &[f64],
-        y: &[f64],
-        vx: &[f64],
-        vy: &[f64],
-        dt: f64,
-        fx: &mut [f64],
-        fy: &mut [f64],
-        platens: &mut [Platen],
-        step: &mut ContactStep,
-    ) {
-        let np = platens.len();
-        if np != self.n_platens {
-            self.n_platens = np;
-            self.platen_slip.clear();
-            self.platen_slip.resize(self.edges.len() * np, 0.0);
-        }
-        let p = self.params;
-        for (ip, pl) in platens.iter_mut().enumerate() {
-            pl.force = [0.0, 0.0];
-            let n = pl.normal;
-            let t = [-n[1], n[0]];
-            for (ie, &(tri, k)) in self.edges.iter().enumerate() {
-                let a = 3 * tri as usize + k as usize;
-                let b = 3 * tri as usize + (k as usize + 1) % 3;
-                let gap = |i: usize| (x[i] - pl.point[0]) * n[0] + (y[i] - pl.point[1]) * n[1];
-                let slip = &mut self.platen_slip[ie * np + ip];
-                let Some(pen) = platen::edge_penetration(gap(a), gap(b)) else {
-                    *slip = 0.0;
-                    continue;
-                };
-                let f_n = p.penalty_pa * (pen.ia + pen.ib);
-                let (wa, wb) = (pen.ia / (pen.ia + pen.ib), pen.ib / (pen.ia + pen.ib));
-                let ve = [wa * vx[a] + wb * vx[b], wa * vy[a] + wb * vy[b]];
-                let dv = (ve[0] - pl.velocity[0]) * t[0] + (ve[1] - pl.velocity[1]) * t[1];
-                let k_t = p.tangential_ratio * p.penalty_pa * pen.fraction;
-                let r = friction::return_map(slip, dv * dt, k_t, pl.friction, f_n);
-                step.friction_dissipated_j += r.dissipated_j;
-                step.contact_energy_j += p.penalty_pa * pen.half_sq + r.stored_j;
-                let fa = [
-                    p.penalty_pa * pen.ia * n[0] + r.force * wa * t[0],
-                    p.penalty_pa * pen.ia * n[1] + r.force * wa * t[1],
-                ];
-                let fb = [
-                    p.penalty_pa * pen.ib * n[0] + r.force * wb * t[0],
-                    p.penalty_pa * pen.ib * n[1] + r.force * wb * t[1],
-                ];
-                fx[a] += fa[0];
-                fy[a] += fa[1];
-                fx[b] += fb[0];
-                fy[b] += fb[1];
-                pl.force[0] -= fa[0] + fb[0];
-                pl.force[1] -= fa[1] + fb[1];
-            }
-        }
     }
 }
 
@@ -673,15 +476,13 @@ struct PairResult {
 /// stored elastic slip `slip` (m). Called only for pairs whose bounding boxes overlap.
 fn pair_step(
     p: &ContactParams,
-    x: &[f64],
-    y: &[f64],
-    vx: &[f64],
-    vy: &[f64],
+    nodes: &NodalState<'_>,
     a: usize,
     b: usize,
     dt: f64,
     slip: &mut f64,
 ) -> PairResult {
+    let (x, y, vx, vy) = (nodes.x, nodes.y, nodes.vx, nodes.vy);
     let mut out = PairResult::default();
     let ta = ContactSystem::corners(x, y, a);
     let tb = ContactSystem::corners(x, y, b);

@@ -9,6 +9,8 @@
 //! f_a = p_n n ∫ δ (1−ξ) dξ, f_b = p_n n ∫ δ ξ dξ are the exact gradient of E (Simpson's rule on
 //! the penetrating part is exact).
 
+use super::{ContactStep, ContactSystem, NodalState, friction};
+
 /// A rigid flat platen (no mesh): PHYSICS.md §5 "platens are rigid bodies with prescribed
 /// velocity"; their reaction force is the measured load (§8).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,6 +81,63 @@ pub fn edge_penetration(ga: f64, gb: f64) -> Option<EdgePenetration> {
         r.half_sq += 0.5 * w * d * d;
     }
     if r.ia + r.ib > 0.0 { Some(r) } else { None }
+}
+
+impl ContactSystem {
+    /// Every candidate edge against every platen (see [`self`]).
+    pub(super) fn platens(
+        &mut self,
+        nodes: &mut NodalState<'_>,
+        dt: f64,
+        platens: &mut [Platen],
+        step: &mut ContactStep,
+    ) {
+        let (x, y, vx, vy) = (nodes.x, nodes.y, nodes.vx, nodes.vy);
+        let np = platens.len();
+        if np != self.n_platens {
+            self.n_platens = np;
+            self.platen_slip.clear();
+            self.platen_slip.resize(self.edges.len() * np, 0.0);
+        }
+        let p = self.params;
+        for (ip, pl) in platens.iter_mut().enumerate() {
+            pl.force = [0.0, 0.0];
+            let n = pl.normal;
+            let t = [-n[1], n[0]];
+            for (ie, &(tri, k)) in self.edges.iter().enumerate() {
+                let a = 3 * tri as usize + k as usize;
+                let b = 3 * tri as usize + (k as usize + 1) % 3;
+                let gap = |i: usize| (x[i] - pl.point[0]) * n[0] + (y[i] - pl.point[1]) * n[1];
+                let slip = &mut self.platen_slip[ie * np + ip];
+                let Some(pen) = edge_penetration(gap(a), gap(b)) else {
+                    *slip = 0.0;
+                    continue;
+                };
+                let f_n = p.penalty_pa * (pen.ia + pen.ib);
+                let (wa, wb) = (pen.ia / (pen.ia + pen.ib), pen.ib / (pen.ia + pen.ib));
+                let ve = [wa * vx[a] + wb * vx[b], wa * vy[a] + wb * vy[b]];
+                let dv = (ve[0] - pl.velocity[0]) * t[0] + (ve[1] - pl.velocity[1]) * t[1];
+                let k_t = p.tangential_ratio * p.penalty_pa * pen.fraction;
+                let r = friction::return_map(slip, dv * dt, k_t, pl.friction, f_n);
+                step.friction_dissipated_j += r.dissipated_j;
+                step.contact_energy_j += p.penalty_pa * pen.half_sq + r.stored_j;
+                let fa = [
+                    p.penalty_pa * pen.ia * n[0] + r.force * wa * t[0],
+                    p.penalty_pa * pen.ia * n[1] + r.force * wa * t[1],
+                ];
+                let fb = [
+                    p.penalty_pa * pen.ib * n[0] + r.force * wb * t[0],
+                    p.penalty_pa * pen.ib * n[1] + r.force * wb * t[1],
+                ];
+                nodes.fx[a] += fa[0];
+                nodes.fy[a] += fa[1];
+                nodes.fx[b] += fb[0];
+                nodes.fy[b] += fb[1];
+                pl.force[0] -= fa[0] + fb[0];
+                pl.force[1] -= fa[1] + fb[1];
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -368,7 +368,7 @@ fn short_edge_midpoints(scene: &Scene, m: &MeshedSpecimen) -> Vec<[f64; 2]> {
 // constant-strain triangles, joints as stiff zero-length node springs, symplectic Euler) and a
 // portable random generator. Not part of the library: the real solver lives in `solver`.
 
-use grainfrac_core::contact::{ContactStep, ContactSystem, Platen};
+use grainfrac_core::contact::{ContactStep, ContactSystem, NodalState, Platen};
 use grainfrac_core::topology::{FdemMesh, Triangulation, structured_rectangle};
 
 /// SplitMix64: a small portable generator, so seeded loops give the same cases everywhere.
@@ -558,13 +558,15 @@ impl Model {
     ) -> (ContactStep, f64) {
         let elastic = self.internal_forces();
         let cs = contact.compute(
-            &self.x,
-            &self.y,
-            &self.vx,
-            &self.vy,
+            NodalState::new(
+                &self.x,
+                &self.y,
+                &self.vx,
+                &self.vy,
+                &mut self.fx,
+                &mut self.fy,
+            ),
             dt,
-            &mut self.fx,
-            &mut self.fy,
             platens,
         );
         let mut kinetic = 0.0;

@@ -1,0 +1,187 @@
+//! Upkeep of the Verlet list (PHYSICS.md §5): a full broad-phase search when a candidate node has
+//! moved beyond the skin, an incremental update when joints broke, and the merge that carries
+//! each surviving pair's stored slip over to the new list.
+
+use crate::topology::FdemMesh;
+
+use super::ContactSystem;
+use super::broad::{self, Circles};
+
+impl ContactSystem {
+    /// Appends the bounding circles of triangles `tris` at positions `x`, `y` to `c`.
+    pub(super) fn push_circles(c: &mut Circles, tris: &[u32], x: &[f64], y: &[f64]) {
+        for &t in tris {
+            let p = Self::corners(x, y, t as usize);
+            let gx = (p[0][0] + p[1][0] + p[2][0]) / 3.0;
+            let gy = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
+            let r2 = p
+                .iter()
+                .map(|q| (q[0] - gx).powi(2) + (q[1] - gy).powi(2))
+                .fold(0.0, f64::max);
+            c.cx.push(gx);
+            c.cy.push(gy);
+            c.r.push(r2.sqrt());
+        }
+    }
+
+    /// Records positions `x`, `y` of the nodes of the candidates from index `from` on as their
+    /// reference for the skin test.
+    pub(super) fn mark_searched(&mut self, from: usize, x: &[f64], y: &[f64]) {
+        for &t in &self.candidates[from..] {
+            for n in FdemMesh::tri_nodes(t as usize) {
+                self.x_search[n] = x[n];
+                self.y_search[n] = y[n];
+            }
+        }
+    }
+
+    /// The brute-force reference list for positions `x`, `y`: every allowed candidate pair
+    /// whose skin-grown bounding circles overlap, sorted (for tests of the broad phase).
+    pub fn brute_force_pairs(&self, x: &[f64], y: &[f64]) -> Vec<(u32, u32)> {
+        self.brute_force_pairs_within(x, y, self.params.skin_m)
+    }
+
+    /// As [`ContactSystem::brute_force_pairs`] with circles grown by `skin` (m) instead of the
+    /// parameter's: with `skin` = 0, the pairs that every valid Verlet list must hold.
+    pub fn brute_force_pairs_within(&self, x: &[f64], y: &[f64], skin: f64) -> Vec<(u32, u32)> {
+        let mut circles = Circles::default();
+        Self::push_circles(&mut circles, &self.candidates, x, y);
+        let (cands, bonds) = (&self.candidates, &self.bonds);
+        let mut out: Vec<(u32, u32)> = broad::brute_force(&circles, skin, |i, j| {
+            bonds.may_touch(cands[i] as usize, cands[j] as usize)
+        })
+        .into_iter()
+        .map(|(i, j)| {
+            let (a, b) = (cands[i as usize], cands[j as usize]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// Rerun the broad phase at positions `x`, `y`, keeping the stored slip of surviving pairs.
+    pub fn search(&mut self, x: &[f64], y: &[f64]) {
+        self.circles.cx.clear();
+        self.circles.cy.clear();
+        self.circles.r.clear();
+        Self::push_circles(&mut self.circles, &self.candidates, x, y);
+        self.n_gridded = self.candidates.len();
+        self.dirty.clear();
+        self.scratch_pairs.clear();
+        let (cands, bonds) = (&self.candidates, &self.bonds);
+        self.grid.search(
+            &self.circles,
+            self.params.skin_m,
+            self.r_cells,
+            |i, j| bonds.may_touch(cands[i] as usize, cands[j] as usize),
+            &mut self.scratch_pairs,
+        );
+        for p in self.scratch_pairs.iter_mut() {
+            let (a, b) = (cands[p.0 as usize], cands[p.1 as usize]);
+            *p = (a.min(b), a.max(b));
+        }
+        self.scratch_pairs.sort_unstable();
+        self.merge_pairs(false);
+        self.mark_searched(0, x, y);
+        self.needs_search = false;
+        self.searches += 1;
+    }
+
+    /// Brings the list up to date after joints broke, without a search: the circles of the new
+    /// candidates (at `x`, `y`, which become their reference for the skin test) and, for every
+    /// dirty triangle, its partners among the gridded circles (by the last search's grid) and
+    /// the circles added since. Every circle stays at its own reference positions, and each
+    /// node is tested against its own reference, so the Verlet guarantee holds as after a
+    /// full search. Returns false, changing no pair, when a full search is needed instead: a new
+    /// circle larger than the grid's cells allow, or so many added circles that testing them
+    /// one by one would cost more than a search.
+    pub(super) fn update(&mut self, x: &[f64], y: &[f64]) -> bool {
+        let from = self.circles.r.len();
+        Self::push_circles(&mut self.circles, &self.candidates[from..], x, y);
+        self.mark_searched(from, x, y);
+        let added = self.candidates.len() - self.n_gridded;
+        if added > (self.n_gridded / 4).max(128) {
+            return false;
+        }
+        self.dirty.sort_unstable();
+        self.dirty.dedup();
+        self.scratch_pairs.clear();
+        let (cands, index, bonds) = (&self.candidates, &self.cand_index, &self.bonds);
+        let (circles, grid, skin) = (&self.circles, &self.grid, self.params.skin_m);
+        let out = &mut self.scratch_pairs;
+        let mut consider = |i: usize, j: usize| {
+            if i != j && circles.near(i, j, skin) {
+                let (a, b) = (cands[i], cands[j]);
+                if bonds.may_touch(a as usize, b as usize) {
+                    out.push((a.min(b), a.max(b)));
+                }
+            }
+        };
+        for &t in &self.dirty {
+            let i = index[t as usize] as usize;
+            if i == u32::MAX as usize {
+                continue;
+            }
+            let (cx, cy, r) = (circles.cx[i], circles.cy[i], circles.r[i]);
+            if !grid.for_each_near(cx, cy, r, |j| consider(i, j)) {
+                return false;
+            }
+            for j in self.n_gridded..circles.r.len() {
+                consider(i, j);
+            }
+        }
+        self.dirty.clear();
+        self.scratch_pairs.sort_unstable();
+        self.scratch_pairs.dedup();
+        self.merge_pairs(true);
+        self.updates += 1;
+        true
+    }
+
+    /// Replaces the list by the sorted `scratch_pairs` (`keep`: false) or by the union of both
+    /// (`keep`: true), carrying over the stored slip of pairs already listed (new pairs start
+    /// at 0).
+    pub(super) fn merge_pairs(&mut self, keep: bool) {
+        std::mem::swap(&mut self.pairs, &mut self.old_pairs);
+        std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
+        self.pairs.clear();
+        self.pair_slip.clear();
+        let (old, new) = (&self.old_pairs, &self.scratch_pairs);
+        let (mut i, mut j) = (0, 0);
+        while i < old.len() || j < new.len() {
+            let take_old = j == new.len() || (i < old.len() && old[i] <= new[j]);
+            if take_old {
+                let same = j < new.len() && old[i] == new[j];
+                if keep || same {
+                    self.pairs.push(old[i]);
+                    self.pair_slip.push(self.old_slip[i]);
+                }
+                j += same as usize;
+                i += 1;
+            } else {
+                self.pairs.push(new[j]);
+                self.pair_slip.push(0.0);
+                j += 1;
+            }
+        }
+        // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
+        let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
+        if spare < live {
+            self.old_pairs.reserve_exact(live - self.old_pairs.len());
+            self.old_slip.reserve_exact(live - self.old_slip.len());
+        }
+    }
+
+    /// Whether the node of some listed candidate (one with a circle; those added since get
+    /// theirs in the next update) has moved more than the skin from its reference.
+    pub(super) fn moved_beyond_skin(&self, x: &[f64], y: &[f64]) -> bool {
+        let s2 = self.params.skin_m * self.params.skin_m;
+        self.candidates[..self.circles.r.len()].iter().any(|&t| {
+            FdemMesh::tri_nodes(t as usize).into_iter().any(|n| {
+                let (dx, dy) = (x[n] - self.x_search[n], y[n] - self.y_search[n]);
+                dx * dx + dy * dy > s2
+            })
+        })
+    }
+}

@@ -121,12 +121,118 @@ pub struct Summary {
     /// Energy budget at the end of the run.
     pub energy: EnergyBudget,
     /// Why the run ended: `post_peak_drop`, `max_axial_strain`, `cancelled`, ...
-    pub stopped_because: String,
+    #[cfg_attr(feature = "openapi", schema(value_type = String))]
+    pub stopped_because: StopReason,
     /// The complete scene with every default filled in.
     pub scene: serde_json::Value,
     /// Version of grainfrac-core that computed this.
     pub core_version: String,
 }
 
+/// Why a run ended (`stopped_because` in `summary.json`), written as its snake_case name.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum StopReason {
+    /// `post_peak_drop`: past the peak, the stress fell below `stop_after_peak_fraction` of it.
+    PostPeakDrop,
+    /// `max_axial_strain`: the axial strain reached `loading.max_axial_strain`.
+    MaxAxialStrain,
+    /// `max_steps`: the caller's step limit.
+    MaxSteps,
+    /// `cancelled`: the caller cancelled the run.
+    Cancelled,
+    /// `energy_growth_after_peak`: the solver's instability check fired after the peak.
+    EnergyGrowthAfterPeak,
+    /// Any other reason, in its own words: a caller's hook, or a summary from elsewhere.
+    Other(String),
+}
+
+impl StopReason {
+    /// The name written into `summary.json`.
+    pub fn as_str(&self) -> &str {
+        match self {
+            StopReason::PostPeakDrop => "post_peak_drop",
+            StopReason::MaxAxialStrain => "max_axial_strain",
+            StopReason::MaxSteps => "max_steps",
+            StopReason::Cancelled => "cancelled",
+            StopReason::EnergyGrowthAfterPeak => "energy_growth_after_peak",
+            StopReason::Other(s) => s,
+        }
+    }
+}
+
+impl From<&str> for StopReason {
+    /// The reason named `s` ([`StopReason::Other`] for a name that is none of the others').
+    fn from(s: &str) -> Self {
+        match s {
+            "post_peak_drop" => StopReason::PostPeakDrop,
+            "max_axial_strain" => StopReason::MaxAxialStrain,
+            "max_steps" => StopReason::MaxSteps,
+            "cancelled" => StopReason::Cancelled,
+            "energy_growth_after_peak" => StopReason::EnergyGrowthAfterPeak,
+            other => StopReason::Other(other.to_string()),
+        }
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl PartialEq<str> for StopReason {
+    fn eq(&self, other: &str) -> bool {
+        self.as_str() == other
+    }
+}
+
+impl PartialEq<&str> for StopReason {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+impl Serialize for StopReason {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for StopReason {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let name = std::borrow::Cow::<'de, str>::deserialize(deserializer)?;
+        Ok(StopReason::from(name.as_ref()))
+    }
+}
+
 /// Version of this crate, echoed into every output.
 pub const CORE_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+#[cfg(test)]
+mod tests {
+    use super::StopReason;
+
+    #[test]
+    fn a_stop_reason_is_its_snake_case_name_in_json_and_back() {
+        for (reason, name) in [
+            (StopReason::PostPeakDrop, "post_peak_drop"),
+            (StopReason::MaxAxialStrain, "max_axial_strain"),
+            (StopReason::MaxSteps, "max_steps"),
+            (StopReason::Cancelled, "cancelled"),
+            (
+                StopReason::EnergyGrowthAfterPeak,
+                "energy_growth_after_peak",
+            ),
+            (
+                StopReason::Other("interface broken".into()),
+                "interface broken",
+            ),
+        ] {
+            let json = serde_json::to_string(&reason).unwrap();
+            assert_eq!(json, format!("\"{name}\""));
+            assert_eq!(serde_json::from_str::<StopReason>(&json).unwrap(), reason);
+            assert_eq!(reason.to_string(), name);
+            assert_eq!(StopReason::from(name), reason);
+        }
+    }
+}

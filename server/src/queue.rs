@@ -346,7 +346,7 @@ pub async fn complete_with_specimen(
         .bind(summary.wall_s)
         .bind(summary.element_steps_per_s)
         .bind(summary.energy.balance_error)
-        .bind(&summary.stopped_because)
+        .bind(summary.stopped_because.as_str())
         .bind(summary_json)
         .bind(curve)
         .fetch_all(&mut *conn)

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use grainfrac_core::Summary;
+use grainfrac_core::summary::{StopReason, Summary};
 
 /// The products of one realization, as posted to `/jobs/{job}/result`.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,7 +123,9 @@ impl Runner for CoreRunner {
             max_steps: None,
         };
         match run_scene(&scene, options) {
-            Ok(r) if r.summary.stopped_because == "cancelled" || control.is_cancelled() => {
+            Ok(r)
+                if r.summary.stopped_because == StopReason::Cancelled || control.is_cancelled() =>
+            {
                 Err(RunFailure::Cancelled)
             }
             Ok(r) => Ok(RunOutput {

@@ -15,7 +15,7 @@ fn main() {
     });
     let m = grainfrac_core::mesh::mesh_scene(&scene).expect("meshable scene");
     let names: Vec<String> = scene.phases.iter().map(|p| p.name.clone()).collect();
-    let svg = grainfrac_core::svg::SvgScene::new(&m, &names)
+    let svg = grainfrac_core::output::svg::SvgScene::new(&m, &names)
         .with_width_px(width)
         .with_element_edges(true)
         .render();

@@ -13,7 +13,6 @@ pub mod output;
 pub mod scene;
 pub mod solver;
 pub mod summary;
-pub mod svg;
 pub mod topology;
 pub mod wire;
 

@@ -5,7 +5,7 @@ mod common;
 use common::{BRAZILIAN, UCS, scene_with};
 use grainfrac_core::Scene;
 use grainfrac_core::mesh::mesh_scene;
-use grainfrac_core::svg::{CrackMode, SvgCrack, SvgScene};
+use grainfrac_core::output::svg::{CrackMode, SvgCrack, SvgScene};
 
 /// mesh.json without its wall time, and specimen.svg.
 fn outputs(s: &Scene) -> (String, String) {

@@ -7,7 +7,7 @@ use std::fs;
 
 use grainfrac_core::Scene;
 use grainfrac_core::mesh::mesh_scene;
-use grainfrac_core::svg::SvgScene;
+use grainfrac_core::output::svg::SvgScene;
 
 use crate::CliError;
 use crate::cli::MeshArgs;

@@ -15,8 +15,8 @@
 
 use std::fmt::Write;
 
+use super::svg::{crack_colour, escape};
 use crate::labtest::{Curve, CurvePoint};
-use crate::svg::{crack_colour, escape};
 use crate::topology::BoundaryKind;
 
 /// At most this many curve samples are drawn (plus the peak, the first crack and the last

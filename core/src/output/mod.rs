@@ -9,6 +9,7 @@
 pub mod cracks;
 #[cfg(feature = "hdf5")]
 pub mod hdf5;
+pub mod svg;
 pub mod xdmf;
 
 use std::fs;
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 use crate::labtest::{RunResult, measure_spec, svg_cracks};
 use crate::scene::Scene;
 use crate::summary::Summary;
-use crate::svg::SvgScene;
+use svg::SvgScene;
 
 /// `summary.json` text (pretty-printed, newline-terminated).
 pub fn summary_json(summary: &Summary) -> String {

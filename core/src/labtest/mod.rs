@@ -42,7 +42,7 @@ use std::time::Instant;
 use crate::mesh::{MeshedSpecimen, mesh_scene};
 use crate::scene::{Scene, SceneError, TestKind};
 use crate::solver::{
-    BrokenJoint, FailureMode, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo,
+    BrokenJoint, FailureMode, Hook, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo,
 };
 use crate::summary::{CORE_VERSION, SUMMARY_VERSION, StopReason, Summary};
 use crate::topology::BoundaryKind;

@@ -160,8 +160,7 @@ impl Solver {
                 oy[i] = -oy[i] / scale;
             }
         };
-        let lambda_k =
-            largest_eigenvalue(&self.mass, start(), POWER_ITERATIONS, stiffness);
+        let lambda_k = largest_eigenvalue(&self.mass, start(), POWER_ITERATIONS, stiffness);
         let omega = lambda_k.max(0.0).sqrt();
         // Damping: C·u = −f_visc(X, v = u), linear in u.
         let lambda_c = if self.params.damping_factor > 0.0 {

@@ -41,9 +41,7 @@ use std::time::Instant;
 
 use crate::mesh::{MeshedSpecimen, mesh_scene};
 use crate::scene::{Scene, SceneError, TestKind};
-use crate::solver::{
-    BrokenJoint, FailureMode, Hook, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo,
-};
+use crate::solver::{BrokenJoint, Hook, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo};
 use crate::summary::{CORE_VERSION, SUMMARY_VERSION, StopReason, Summary};
 use crate::topology::BoundaryKind;
 
@@ -324,21 +322,6 @@ fn log_run(summary: &Summary, timers: &StageTimers, mesh_wall_s: f64) {
         stages = stages.join(", ").as_str(),
         "where the time went"
     );
-}
-
-/// The crack overlay of a result for [`crate::output::svg::SvgScene::with_cracks`].
-pub fn svg_cracks(broken: &[BrokenJoint]) -> Vec<crate::output::svg::SvgCrack> {
-    broken
-        .iter()
-        .map(|b| crate::output::svg::SvgCrack {
-            cohesive: b.cohesive,
-            mode: match b.mode {
-                FailureMode::ModeI => crate::output::svg::CrackMode::ModeI,
-                FailureMode::ModeII => crate::output::svg::CrackMode::ModeII,
-                FailureMode::Mixed => crate::output::svg::CrackMode::Mixed,
-            },
-        })
-        .collect()
 }
 
 /// Broken joints of one kind among `broken`.

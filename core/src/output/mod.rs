@@ -16,10 +16,10 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
-use crate::labtest::{RunResult, measure_spec, svg_cracks};
+use crate::labtest::{RunResult, measure_spec};
 use crate::scene::Scene;
 use crate::summary::Summary;
-use svg::SvgScene;
+use svg::{SvgScene, svg_cracks};
 
 /// `summary.json` text (pretty-printed, newline-terminated).
 pub fn summary_json(summary: &Summary) -> String {

@@ -12,6 +12,7 @@ use std::fmt::Write;
 
 use crate::mesh::MeshedSpecimen;
 use crate::scene::GrainModel;
+use crate::solver::{BrokenJoint, FailureMode};
 use crate::topology::BoundaryKind;
 
 /// How a cohesive element broke (PHYSICS.md §4 "Failure mode").
@@ -50,6 +51,21 @@ pub struct SvgCrack {
     pub cohesive: u32,
     /// How it broke.
     pub mode: CrackMode,
+}
+
+/// The crack overlay of a run's broken joints, for [`SvgScene::with_cracks`].
+pub fn svg_cracks(broken: &[BrokenJoint]) -> Vec<SvgCrack> {
+    broken
+        .iter()
+        .map(|b| SvgCrack {
+            cohesive: b.cohesive,
+            mode: match b.mode {
+                FailureMode::ModeI => CrackMode::ModeI,
+                FailureMode::ModeII => CrackMode::ModeII,
+                FailureMode::Mixed => CrackMode::Mixed,
+            },
+        })
+        .collect()
 }
 
 /// Fill colour of a mineral, by name (case-insensitive); unknown names take a palette colour.

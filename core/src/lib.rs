@@ -15,7 +15,6 @@ pub mod solver;
 pub mod summary;
 pub mod svg;
 pub mod topology;
-pub mod wire;
 
 pub use scene::{Scene, SceneError};
 pub use summary::Summary;

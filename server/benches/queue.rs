@@ -246,7 +246,7 @@ async fn big_sweep_empty(db: &Db, points: usize, realizations: u32) -> i64 {
     let base = expand::base_scene(&granite()).unwrap();
     let values: Vec<serde_json::Value> =
         (0..points).map(|i| json!(2.0 + i as f64 * 0.01)).collect();
-    let axes = vec![grainfrac_core::wire::Axis {
+    let axes = vec![grainfrac_api::Axis {
         path: "boundaries.interphase.tensile_strength_mpa".into(),
         values: Some(values),
         min: None,

@@ -3,7 +3,7 @@
 
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use grainfrac_core::wire::{ErrorBody, ErrorDetail};
+use grainfrac_api::{ErrorBody, ErrorDetail};
 
 /// Everything a handler can fail with.
 #[derive(Debug, thiserror::Error)]

@@ -6,8 +6,8 @@
 //! points over all of them (they must agree on `samples` and on the sampling kind), which is
 //! then crossed with the grid axes. Designs are deterministic from the sweep seed.
 
+use grainfrac_api::{Axis, Sampling};
 use grainfrac_core::scene::Scene;
-use grainfrac_core::wire::{Axis, Sampling};
 use serde_json::Value;
 
 use crate::error::AppError;

@@ -81,7 +81,7 @@ fn strip_position(msg: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use grainfrac_core::wire::SweepRequest;
+    use grainfrac_api::SweepRequest;
 
     fn field_of(text: &str) -> (String, String) {
         match parse_json::<SweepRequest>(text.as_bytes()) {

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use grainfrac_core::wire::{SweepCreated, SweepStatus};
+use grainfrac_api::{SweepCreated, SweepStatus};
 use grainfrac_worker::pull::{PullConfig, PullError, PullReport, available_cores, pull};
 use grainfrac_worker::runner::CoreRunner;
 use grainfrac_worker::shutdown::Shutdown;

@@ -7,8 +7,8 @@
 //! (fencing). Attempts are 1-based: a job is claimed at its current attempt, and a retry (lease
 //! expiry or retryable failure) returns it to the queue at attempt + 1 until `max_attempts`.
 
+use grainfrac_api::JobState;
 use grainfrac_core::summary::{CrackCounts, Summary};
-use grainfrac_core::wire::JobState;
 use sqlx::{Row, SqliteConnection};
 
 /// Queue timing knobs.

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use grainfrac_core::wire::{
+use grainfrac_api::{
     ClaimRequest, ClaimResponse, ErrorBody, FailRequest, FailResponse, HeartbeatRequest,
     HeartbeatResponse, ResultRequest, ResultResponse,
 };

@@ -17,7 +17,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use grainfrac_core::wire::{ClaimResponse, FailRequest, ResultRequest};
+use grainfrac_api::{ClaimResponse, FailRequest, ResultRequest};
 use tracing::Instrument;
 
 use crate::backoff::Backoff;

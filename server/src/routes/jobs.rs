@@ -5,7 +5,7 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use axum::{Json, Router};
-use grainfrac_core::wire::{
+use grainfrac_api::{
     ClaimRequest, ClaimResponse, ErrorBody, FailRequest, FailResponse, HeartbeatRequest,
     HeartbeatResponse, ResultRequest, ResultResponse,
 };

@@ -9,7 +9,7 @@ use axum::http::header::CONTENT_TYPE;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
-use grainfrac_core::wire;
+use grainfrac_api as api;
 use utoipa::OpenApi;
 
 use crate::AppState;
@@ -32,7 +32,7 @@ pub fn api_routes() -> Router<AppState> {
 #[derive(OpenApi)]
 #[openapi(
     info(title = "grainfrac sweep server", description = "Sweeps, job queue and statistics of grainfrac. \
-        Request and response bodies are the serde types of grainfrac_core::wire."),
+        Request and response bodies are the serde types of grainfrac_api."),
     paths(
         crate::routes::sweeps::submit, crate::routes::sweeps::list, crate::routes::sweeps::status,
         crate::routes::sweeps::cancel, crate::routes::sweeps::jobs,
@@ -44,10 +44,10 @@ pub fn api_routes() -> Router<AppState> {
     ),
     components(schemas(
         crate::routes::results::StatsResponse, crate::routes::results::ResultRow,
-        wire::ClaimRequest, wire::ClaimResponse, wire::HeartbeatRequest, wire::HeartbeatResponse,
-        wire::ResultRequest, wire::ResultResponse, wire::FailRequest, wire::FailResponse,
-        wire::SweepRequest, wire::SweepCreated, wire::SweepStatus, wire::StateCounts, wire::Axis,
-        wire::Sampling, wire::JobState, wire::ErrorBody, wire::ErrorDetail,
+        api::ClaimRequest, api::ClaimResponse, api::HeartbeatRequest, api::HeartbeatResponse,
+        api::ResultRequest, api::ResultResponse, api::FailRequest, api::FailResponse,
+        api::SweepRequest, api::SweepCreated, api::SweepStatus, api::StateCounts, api::Axis,
+        api::Sampling, api::JobState, api::ErrorBody, api::ErrorDetail,
         grainfrac_core::summary::Summary, grainfrac_core::summary::CrackCounts,
         grainfrac_core::summary::ModeCounts, grainfrac_core::summary::EnergyBudget,
     )),
@@ -105,7 +105,7 @@ pub async fn metrics(State(state): State<AppState>) -> AppResult<Response> {
     let m = &state.metrics;
     let mut out = String::new();
     out.push_str("# HELP grainfrac_jobs Jobs by state.\n# TYPE grainfrac_jobs gauge\n");
-    for s in grainfrac_core::wire::JobState::ALL {
+    for s in grainfrac_api::JobState::ALL {
         let n = by_state
             .iter()
             .find(|(k, _)| k == s.as_str())

@@ -138,7 +138,7 @@ async fn sweep_axes(pool: &SqlitePool, id: i64) -> AppResult<Vec<String>> {
         .fetch_optional(pool)
         .await?;
     let axes = axes.ok_or_else(|| AppError::NotFound(format!("sweep {id} does not exist")))?;
-    let axes: Vec<grainfrac_core::wire::Axis> = serde_json::from_str(&axes)
+    let axes: Vec<grainfrac_api::Axis> = serde_json::from_str(&axes)
         .map_err(|e| AppError::Internal(format!("sweep {id} axes: {e}")))?;
     Ok(axes.into_iter().map(|a| a.path).collect())
 }

@@ -5,9 +5,7 @@ use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use grainfrac_core::wire::{
-    ErrorBody, JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus,
-};
+use grainfrac_api::{ErrorBody, JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus};
 use sqlx::SqlitePool;
 
 use crate::AppState;

@@ -1,11 +1,14 @@
-//! Wire types shared by the server and the worker (REST request and response bodies).
+//! grainfrac-api: the REST request and response bodies shared by the sweep server and its
+//! workers (`/api/v1`).
 //!
-//! Serde only: the worker depends on these without pulling in axum or sqlx. Field names are
-//! the JSON names of SPEC.md "REST API"; times are RFC 3339 UTC strings, durations carry `_s`.
+//! Serde only: the worker depends on these without pulling in axum or sqlx, and the physics
+//! crate does not carry them. Field names are the JSON names of SPEC.md "REST API"; times are
+//! RFC 3339 UTC strings, durations carry `_s`. The `openapi` feature derives their
+//! `utoipa::ToSchema` for the server's document.
 
 use serde::{Deserialize, Serialize};
 
-use crate::summary::Summary;
+use grainfrac_core::Summary;
 
 /// The lifecycle state of one job (one realization of one sweep point).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -2,8 +2,9 @@
 //! server (SPEC.md "Commands").
 //!
 //! Writes `DIR/summary.json`, `DIR/curve.csv`, `DIR/specimen.svg`, `DIR/cracks.svg` and, with
-//! `output.hdf5`, `DIR/result.h5` + `DIR/result.xdmf`. A scene that is rejected (parse,
-//! validation or meshing) exits with code 2 naming the field and writes nothing, not even DIR.
+//! `output.hdf5`, `DIR/result.h5` + `DIR/result.xdmf` (the `hdf5` feature, on by default; a
+//! build without it refuses such a scene). A scene that is rejected (parse, validation or
+//! meshing) exits with code 2 naming the field and writes nothing, not even DIR.
 //! Progress: a bar on a terminal (stderr), plain `tracing` log lines otherwise.
 
 use std::fs;
@@ -31,6 +32,27 @@ pub fn load_scene(path: &std::path::Path) -> Result<Scene, CliError> {
     Ok(Scene::from_json_str(&text)?)
 }
 
+/// Refuse a scene whose outputs this build cannot write (bad input, exit 2): `output.hdf5`
+/// needs the `hdf5` feature, and finding out only after the run would waste it.
+#[cfg(feature = "hdf5")]
+pub fn check_outputs(_scene: &Scene) -> Result<(), CliError> {
+    Ok(())
+}
+
+/// Refuse a scene whose outputs this build cannot write (bad input, exit 2): this build has no
+/// `hdf5` feature, so `output.hdf5` must be off.
+#[cfg(not(feature = "hdf5"))]
+pub fn check_outputs(scene: &Scene) -> Result<(), CliError> {
+    if scene.output.hdf5 {
+        return Err(CliError::BadInput(
+            "output.hdf5: this grainfrac-worker was built without HDF5 support (feature `hdf5`); \
+             set output.hdf5 to false or use a build with the feature"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
 /// Log to stderr: `info` by default (`warn` under a progress bar); `RUST_LOG` overrides.
 pub fn init_logging(quiet: bool) {
     let default = if quiet { "warn" } else { "info" };
@@ -45,6 +67,7 @@ pub fn init_logging(quiet: bool) {
 /// Run `run`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.scene)?;
+    check_outputs(&scene)?;
     let terminal = std::io::stderr().is_terminal();
     init_logging(terminal);
     if args.threads == 0 {

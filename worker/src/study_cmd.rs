@@ -38,7 +38,7 @@ use grainfrac_core::summary::Summary;
 
 use crate::CliError;
 use crate::cli::StudyArgs;
-use crate::run_cmd::{init_logging, load_scene};
+use crate::run_cmd::{check_outputs, init_logging, load_scene};
 
 /// How a knob is varied.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,9 +150,11 @@ fn plan(scene: &Scene) -> Vec<Planned> {
 /// Run `study`.
 pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.scene)?;
+    check_outputs(&scene)?;
     let mut planned = plan(&scene);
     for (i, path) in args.compare.iter().enumerate() {
         let other = load_scene(path)?;
+        check_outputs(&other)?;
         planned.push(Planned {
             axis: COMPARE.into(),
             factor: 1.0,

@@ -44,6 +44,7 @@ fn run(dir: &Path, name: &str, scene_text: &str, threads: usize) -> (i32, String
     )
 }
 
+#[cfg(feature = "hdf5")]
 fn h5dump(args: &[&str], file: &Path) -> String {
     let o = Command::new("h5dump")
         .args(args)
@@ -60,6 +61,7 @@ fn h5dump(args: &[&str], file: &Path) -> String {
     String::from_utf8(o.stdout).unwrap()
 }
 
+#[cfg(feature = "hdf5")]
 #[test]
 fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
     let dir = tempfile::tempdir().unwrap();
@@ -200,6 +202,17 @@ fn assert_rejected(edit: impl FnOnce(&mut serde_json::Value), field: &str) {
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
     assert!(err.contains(field), "the message names {field}: {err}");
     assert!(!out.exists(), "nothing written for a rejected scene");
+}
+
+/// Without the `hdf5` feature a scene asking for HDF5 output is bad input naming the field,
+/// refused before the run.
+#[cfg(not(feature = "hdf5"))]
+#[test]
+fn hdf5_output_without_the_feature_is_rejected_naming_the_field() {
+    assert_rejected(
+        |v| v["output"] = serde_json::json!({"hdf5": true}),
+        "output.hdf5",
+    );
 }
 
 #[test]

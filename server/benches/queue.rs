@@ -308,7 +308,7 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
         .await
         .unwrap();
     // The per-point aggregates the server keeps up to date result by result.
-    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+    grainfrac_server::queue::rebuild_point_stats(&mut tx, id)
         .await
         .unwrap();
     tx.commit().await.unwrap();

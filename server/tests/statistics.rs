@@ -182,7 +182,7 @@ async fn stats_match_independent_computations() {
         .await
         .unwrap();
     let mut tx = db.begin_write().await.unwrap();
-    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+    grainfrac_server::queue::rebuild_point_stats(&mut tx, id)
         .await
         .unwrap();
     tx.commit().await.unwrap();
@@ -254,7 +254,7 @@ async fn a_point_with_more_results_than_one_chunk_keeps_every_value() {
     let appended = chunks().await;
     assert_eq!(appended, vec![(0, 1024), (1, 76)]);
     let mut tx = db.begin_write().await.unwrap();
-    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+    grainfrac_server::queue::rebuild_point_stats(&mut tx, id)
         .await
         .unwrap();
     tx.commit().await.unwrap();

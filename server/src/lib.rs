@@ -92,10 +92,7 @@ impl AppState {
         if seen.is_empty() {
             return Ok(());
         }
-        self.writer
-            .run(seen, |c, seen| Box::pin(queue::record_workers(c, seen)))
-            .await
-            .map(|_| ())
+        self.writer.record_workers(seen).await
     }
 
     /// Record that a result of `sweep` was committed.
@@ -194,7 +191,8 @@ pub async fn serve(
             source,
         })?;
     let (writer_stop, writer_stopped) = tokio::sync::watch::channel(false);
-    let (writer, writer_task) = writer::Writer::start(db.writer.clone(), writer_stopped);
+    let (writer, writer_task) =
+        writer::Writer::start(db.writer.clone(), config.queue(), writer_stopped);
     let state = AppState {
         db: db.clone(),
         writer,
@@ -265,13 +263,7 @@ async fn reaper(state: AppState, every: Duration, mut stop: tokio::sync::watch::
 
 /// One reaper pass at `now`.
 pub async fn reap_once(state: &AppState, now: i64) -> Result<queue::Reaped, sqlx::Error> {
-    let cfg = state.queue;
-    let (r, ()) = state
-        .writer
-        .run((), move |c, ()| {
-            Box::pin(async move { queue::reap(c, &cfg, now).await })
-        })
-        .await?;
+    let r = state.writer.reap(now).await?;
     state.metrics.lease_expired(r.requeued + r.failed);
     Ok(r)
 }

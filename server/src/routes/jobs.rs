@@ -21,7 +21,6 @@ use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::extract::ApiJson;
 use crate::queue::{self, Completed, Refusal};
-use sqlx::SqliteConnection;
 
 /// The worker routes.
 pub fn routes() -> Router<AppState> {
@@ -71,16 +70,9 @@ pub async fn claim(
             "give a worker name of 1 to 200 characters",
         ));
     }
-    let token = queue::new_token();
     let now = now_ms();
-    let cfg = state.queue;
-    let (lease, (worker, _)) = state
-        .writer
-        .run((req.worker, token), move |c, (worker, token)| {
-            Box::pin(async move { queue::claim(c, &cfg, worker, token, now).await })
-        })
-        .await?;
-    state.worker_seen(&worker, now, lease.is_some());
+    let lease = state.writer.claim(&req.worker, now).await?;
+    state.worker_seen(&req.worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
     };
@@ -271,16 +263,12 @@ pub async fn heartbeat(
             "must be a number in [0, 1]",
         ));
     }
-    let (cfg, now) = (state.queue, now_ms());
-    let (r, _) = state
+    let now = now_ms();
+    let expires = state
         .writer
-        .run(req, move |c, req| {
-            Box::pin(async move {
-                queue::heartbeat(c, &cfg, job, &req.lease_token, req.progress, now).await
-            })
-        })
-        .await?;
-    let expires = r.map_err(|e| refused(job, e))?;
+        .heartbeat(job, req.lease_token, req.progress, now)
+        .await?
+        .map_err(|e| refused(job, e))?;
     Ok(Json(HeartbeatResponse {
         lease_expires_at: rfc3339(expires),
         lease_s: lease_s(&state),
@@ -326,13 +314,13 @@ pub async fn result(
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
-    let (r, (req, _)) = state
+    let posted = (req.summary.seed, req.summary.realization);
+    let stored = match state
         .writer
-        .run((req, summary_json), move |c, (req, summary_json)| {
-            Box::pin(store_result(c, job, req, summary_json, now))
-        })
-        .await?;
-    let stored = match r.map_err(|e| refused(job, e))? {
+        .store_result(job, req, summary_json, now)
+        .await?
+        .map_err(|e| refused(job, e))?
+    {
         Completed::Stored(sweep) => {
             state.bump_generation(sweep);
             state.metrics.result_stored(now);
@@ -340,14 +328,13 @@ pub async fn result(
         }
         Completed::Repeat => false,
         Completed::WrongJob(seed, realization) => {
-            let s = &req.summary;
             return Err(AppError::invalid(
                 "wrong_result",
                 "summary.realization",
                 format!(
                     "job {job} is seed {seed}, realization {realization}; the summary is seed \
                      {}, realization {}",
-                    s.seed, s.realization
+                    posted.0, posted.1
                 ),
             ));
         }
@@ -371,29 +358,6 @@ fn check_specimen_svg(svg: &str) -> AppResult<()> {
     }
 }
 
-/// Everything a validated result post writes, inside the writer's batch transaction:
-/// the job's state, the result row, its specimen picture and the point's aggregates
-/// ([`queue::complete_with_specimen`]), so they commit or vanish together.
-async fn store_result(
-    conn: &mut SqliteConnection,
-    job: i64,
-    req: &ResultRequest,
-    summary_json: &str,
-    now: i64,
-) -> Result<Result<Completed, Refusal>, sqlx::Error> {
-    queue::complete_with_specimen(
-        conn,
-        job,
-        &req.lease_token,
-        &req.summary,
-        summary_json,
-        req.curve.as_deref(),
-        req.specimen_svg.as_deref(),
-        now,
-    )
-    .await
-}
-
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
@@ -409,20 +373,11 @@ pub async fn fail(
     tracing::Span::current().record("job", job);
     let message: String = req.message.chars().take(4000).collect();
     let now = now_ms();
-    let (r, (_, message)) = state
+    let (job_state, attempt) = state
         .writer
-        .run((req, message), move |c, (req, message)| {
-            Box::pin(queue::fail(
-                c,
-                job,
-                &req.lease_token,
-                message,
-                req.retryable,
-                now,
-            ))
-        })
-        .await?;
-    let (job_state, attempt) = r.map_err(|e| refused(job, e))?;
+        .fail(job, req.lease_token, message.clone(), req.retryable, now)
+        .await?
+        .map_err(|e| refused(job, e))?;
     tracing::info!(state = job_state.as_str(), attempt, %message, "worker reported failure");
     Ok(Json(FailResponse {
         state: job_state,

@@ -18,6 +18,9 @@
 //!
 //! Sweep submission and cancel still take the writer connection through
 //! [`crate::Db::begin_write`]; the single-connection pool serialises them with the batches.
+//!
+//! This is the engine: operations are closures. Handlers use the typed operations of
+//! [`super::Writer`] instead.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -79,9 +82,9 @@ where
     }
 }
 
-/// The handle handlers use to submit writes; cheap to clone.
+/// The handle that submits operations to the writer task; cheap to clone.
 #[derive(Clone)]
-pub struct Writer {
+pub struct GroupCommit {
     tx: mpsc::Sender<Box<dyn Pending>>,
     counts: Arc<Counts>,
 }
@@ -97,17 +100,17 @@ pub struct Counts {
     pub failed: AtomicU64,
 }
 
-impl Writer {
+impl GroupCommit {
     /// Start the writer task on `pool` (the single writer connection). It runs until `stop`
     /// turns true (or its sender is dropped), then finishes what was queued and exits.
     pub fn start(
         pool: SqlitePool,
         stop: watch::Receiver<bool>,
-    ) -> (Writer, tokio::task::JoinHandle<()>) {
+    ) -> (GroupCommit, tokio::task::JoinHandle<()>) {
         let (tx, rx) = mpsc::channel(QUEUE_DEPTH);
         let counts = Arc::new(Counts::default());
         let task = tokio::spawn(run(pool, rx, stop, counts.clone()));
-        (Writer { tx, counts }, task)
+        (GroupCommit { tx, counts }, task)
     }
 
     /// Batches and operations committed so far.
@@ -303,7 +306,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let db = unique_table_db(dir.path()).await;
         let (stop_tx, stop_rx) = watch::channel(false);
-        let (writer, task) = Writer::start(db.writer.clone(), stop_rx);
+        let (writer, task) = GroupCommit::start(db.writer.clone(), stop_rx);
         let mut calls = Vec::new();
         for x in 0..500 {
             let (w, reader) = (writer.clone(), db.reader.clone());

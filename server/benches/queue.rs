@@ -21,8 +21,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use common::{TestServer, granite};
-use grainfrac_server::routes::results::compute_stats;
 use grainfrac_server::routes::sweeps::{NewSweep, insert_sweep};
+use grainfrac_server::stats::compute_stats;
 use grainfrac_server::{Db, expand};
 use serde_json::json;
 
@@ -457,7 +457,7 @@ async fn main() {
         let t = Instant::now();
         let n_fit = peaks
             .iter()
-            .filter_map(|p| grainfrac_server::stats::weibull_mle(p))
+            .filter_map(|p| grainfrac_server::stats::math::weibull_mle(p))
             .count();
         fits.push(t.elapsed().as_secs_f64() * 1000.0);
         assert_eq!(n_fit, points);

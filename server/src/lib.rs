@@ -2,14 +2,23 @@
 //! REST; workers lease realizations from a SQLite-backed job queue over HTTP. This process is
 //! the only one that touches the database.
 //!
-//! Layout: [`routes`] holds one module per resource (its routes, request/response types and
-//! SQL); [`queue`] holds the queue's statements; [`expand`] and [`sampling`] turn axes into
-//! points; [`stats`] is the numerics of the statistics endpoint.
+//! Layout, in layers from the bottom; a module uses only modules of its own layer or below:
+//! 1. [`db`] (the pools, time), [`error`], [`metrics`], [`auth`], [`extract`];
+//! 2. [`queue`] (one statement per operation; storing a result in [`queue::store`]), [`writer`]
+//!    (the single writer: typed queue operations over group commit), [`results`] (stored
+//!    results read back), [`sampling`] and [`expand`] (axes into points);
+//! 3. [`stats`] (numerics and per-point assembly), [`csv`], [`scene_template`] and [`state`]
+//!    (what every handler shares, caches included);
+//! 4. [`routes`] (one module per resource: its handlers, query types and SQL) and
+//!    [`dashboard`];
+//! 5. [`config`] (flags), [`local_workers`] (the embedded pull loop and `--submit`) and this
+//!    file (router, [`serve`], the reaper).
 
 #![warn(missing_docs)]
 
 pub mod auth;
 pub mod config;
+pub mod csv;
 pub mod dashboard;
 pub mod db;
 pub mod error;
@@ -18,14 +27,16 @@ pub mod extract;
 pub mod local_workers;
 pub mod metrics;
 pub mod queue;
+pub mod results;
 pub mod routes;
 pub mod sampling;
+pub mod scene_template;
+pub mod state;
 pub mod stats;
 pub mod writer;
 
-use std::collections::HashMap;
 use std::future::Future;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
 use axum::Router;
@@ -35,76 +46,7 @@ use tokio::net::TcpListener;
 pub use config::Config;
 pub use db::Db;
 pub use error::AppError;
-
-/// A sweep's statistics and the result generation they were computed at.
-pub type CachedStats = (u64, Arc<routes::results::StatsResponse>);
-
-/// Shared state of every handler.
-#[derive(Clone)]
-pub struct AppState {
-    /// The database.
-    pub db: Db,
-    /// Group commit of the queue's writes (claim, heartbeat, result, fail, reaper).
-    pub writer: writer::Writer,
-    /// Queue timing.
-    pub queue: queue::QueueConfig,
-    /// Attempts given to new jobs.
-    pub max_attempts: u32,
-    /// Counters for `/metrics`.
-    pub metrics: Arc<metrics::Metrics>,
-    /// Cached statistics per sweep, tagged with the sweep's result generation.
-    pub stats_cache: Arc<Mutex<HashMap<i64, CachedStats>>>,
-    /// Results stored per sweep since start-up (bumped after each commit).
-    pub generations: Arc<Mutex<HashMap<i64, u64>>>,
-    /// Workers seen since the last flush to the `workers` table: name → (last seen, claims).
-    pub workers_seen: Arc<Mutex<HashMap<String, (i64, u64)>>>,
-    /// Each point's scene as JSON text cut where a job's seed and realization go, so a claim
-    /// answers without parsing and re-serialising the scene.
-    pub scene_templates: Arc<routes::jobs::SceneTemplates>,
-}
-
-impl AppState {
-    /// The result generation of a sweep.
-    pub fn generation(&self, sweep: i64) -> u64 {
-        *self
-            .generations
-            .lock()
-            .expect("generation lock")
-            .get(&sweep)
-            .unwrap_or(&0)
-    }
-
-    /// Note a worker's claim at `now`; written to the `workers` table by the reaper's next tick,
-    /// so claims do not pay for it.
-    pub fn worker_seen(&self, name: &str, now: i64, granted: bool) {
-        let mut seen = self.workers_seen.lock().expect("workers lock");
-        let e = seen.entry(name.to_string()).or_insert((now, 0));
-        e.0 = e.0.max(now);
-        e.1 += u64::from(granted);
-    }
-
-    /// Write the workers seen since the last flush.
-    pub async fn flush_workers(&self) -> Result<(), sqlx::Error> {
-        let seen: Vec<(String, i64, u64)> = {
-            let mut map = self.workers_seen.lock().expect("workers lock");
-            map.drain().map(|(k, (t, n))| (k, t, n)).collect()
-        };
-        if seen.is_empty() {
-            return Ok(());
-        }
-        self.writer.record_workers(seen).await
-    }
-
-    /// Record that a result of `sweep` was committed.
-    pub fn bump_generation(&self, sweep: i64) {
-        *self
-            .generations
-            .lock()
-            .expect("generation lock")
-            .entry(sweep)
-            .or_insert(0) += 1;
-    }
-}
+pub use state::AppState;
 
 /// Why the server would not start.
 #[derive(Debug, thiserror::Error)]

@@ -178,7 +178,7 @@ async fn stats_match_independent_computations() {
     let db = grainfrac_server::Db::open(&s.dir.path().join("test.sqlite"), 1)
         .await
         .unwrap();
-    let incremental = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+    let incremental = grainfrac_server::stats::compute_stats(&db.reader, id)
         .await
         .unwrap();
     let mut tx = db.begin_write().await.unwrap();
@@ -186,7 +186,7 @@ async fn stats_match_independent_computations() {
         .await
         .unwrap();
     tx.commit().await.unwrap();
-    let rebuilt = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+    let rebuilt = grainfrac_server::stats::compute_stats(&db.reader, id)
         .await
         .unwrap();
     // Equal up to the order of floating-point summation.
@@ -259,7 +259,7 @@ async fn a_point_with_more_results_than_one_chunk_keeps_every_value() {
         .unwrap();
     tx.commit().await.unwrap();
     assert_eq!(chunks().await, appended);
-    let rebuilt = grainfrac_server::routes::results::compute_stats(&db.reader, id)
+    let rebuilt = grainfrac_server::stats::compute_stats(&db.reader, id)
         .await
         .unwrap();
     // The statistics of the value lists come out the same, to the JSON text's round trip (the

@@ -8,7 +8,7 @@ use axum::http::header::{CACHE_CONTROL, CONTENT_TYPE};
 use axum::response::{Html, IntoResponse};
 use axum::routing::get;
 
-use crate::AppState;
+use crate::state::AppState;
 
 /// The page shell; the script fills it from the API.
 pub const INDEX_HTML: &str = include_str!("../../dashboard/index.html");

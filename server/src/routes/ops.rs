@@ -12,9 +12,9 @@ use axum::{Json, Router};
 use grainfrac_api as api;
 use utoipa::OpenApi;
 
-use crate::AppState;
 use crate::db::now_ms;
 use crate::error::{AppError, AppResult};
+use crate::state::AppState;
 
 /// Routes outside `/api/v1`.
 pub fn routes() -> Router<AppState> {
@@ -43,7 +43,7 @@ pub fn api_routes() -> Router<AppState> {
         healthz, metrics,
     ),
     components(schemas(
-        crate::routes::results::StatsResponse, crate::routes::results::ResultRow,
+        crate::stats::StatsResponse, crate::results::ResultRow,
         api::ClaimRequest, api::ClaimResponse, api::HeartbeatRequest, api::HeartbeatResponse,
         api::ResultRequest, api::ResultResponse, api::FailRequest, api::FailResponse,
         api::SweepRequest, api::SweepCreated, api::SweepStatus, api::StateCounts, api::Axis,

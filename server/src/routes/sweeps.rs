@@ -8,12 +8,12 @@ use axum::{Json, Router};
 use grainfrac_api::{ErrorBody, JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus};
 use sqlx::SqlitePool;
 
-use crate::AppState;
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::expand::{self, MAX_JOBS};
 use crate::extract::ApiJson;
 use crate::queue;
+use crate::state::AppState;
 
 /// The sweep routes.
 pub fn routes() -> Router<AppState> {

@@ -1,0 +1,174 @@
+//! Stored results, read back: the per-realization rows of the export (JSON or CSV), their crack
+//! counts by boundary kind and mode, and the axis paths of a sweep.
+
+use std::collections::HashMap;
+
+use serde::Serialize;
+use sqlx::{Row, SqlitePool};
+use utoipa::ToSchema;
+
+use crate::error::{AppError, AppResult};
+
+/// Broken joints of one boundary kind by mode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ToSchema)]
+pub struct ModeRow {
+    /// Mode I (opening).
+    pub mode_i: u64,
+    /// Mode II (sliding).
+    pub mode_ii: u64,
+    /// Mixed mode.
+    pub mixed: u64,
+}
+
+/// Broken joints by boundary kind and mode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ToSchema)]
+pub struct CrackRow {
+    /// Inside grains.
+    pub intraphase: ModeRow,
+    /// Between grains of one mineral.
+    pub homophase: ModeRow,
+    /// Between minerals.
+    pub interphase: ModeRow,
+    /// All nine together.
+    pub total: u64,
+}
+
+/// One row of the export: one realization.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ResultRow {
+    /// Job id.
+    pub job: i64,
+    /// Storage sequence number: grows with every result the server stores (over all sweeps),
+    /// so rows stored later have larger values; the cursor of `?since=`.
+    pub seq: i64,
+    /// Point id.
+    pub point: i64,
+    /// The point's parameter values, `{axis path: value}`.
+    #[schema(value_type = Object)]
+    pub params: serde_json::Value,
+    /// Scene seed.
+    pub seed: i64,
+    /// Realization index.
+    pub realization: i64,
+    /// Attempt that produced it.
+    pub attempt: i64,
+    /// Peak stress, MPa.
+    pub peak_stress_mpa: f64,
+    /// Young's modulus, GPa.
+    pub youngs_modulus_gpa: f64,
+    /// Poisson's ratio.
+    pub poisson_ratio: f64,
+    /// Axial strain at the peak.
+    pub strain_at_peak: f64,
+    /// Crack initiation stress, MPa.
+    pub crack_initiation_mpa: Option<f64>,
+    /// Crack damage stress, MPa.
+    pub crack_damage_mpa: Option<f64>,
+    /// Broken joints.
+    pub cracks: CrackRow,
+    /// Wall time of the realization, s.
+    pub wall_s: f64,
+    /// Why the run stopped.
+    pub stopped_because: String,
+    /// Worker that ran it.
+    pub worker: Option<String>,
+}
+
+/// The axis paths of sweep `id`, in submission order; 404 when there is no such sweep.
+pub async fn sweep_axes(pool: &SqlitePool, id: i64) -> AppResult<Vec<String>> {
+    let axes: Option<String> = sqlx::query_scalar("SELECT axes FROM sweeps WHERE id = ?1")
+        .bind(id)
+        .fetch_optional(pool)
+        .await?;
+    let axes = axes.ok_or_else(|| AppError::NotFound(format!("sweep {id} does not exist")))?;
+    let axes: Vec<grainfrac_api::Axis> = serde_json::from_str(&axes)
+        .map_err(|e| AppError::Internal(format!("sweep {id} axes: {e}")))?;
+    Ok(axes.into_iter().map(|a| a.path).collect())
+}
+
+/// The nine crack counts of a row from column `offset` on (kind-major, mode-minor: the column
+/// order of both `results` and `point_stats`), with their total.
+pub fn crack_row(r: &sqlx::sqlite::SqliteRow, offset: usize) -> CrackRow {
+    let g = |i: usize| r.get::<i64, _>(offset + i) as u64;
+    let c = CrackRow {
+        intraphase: ModeRow {
+            mode_i: g(0),
+            mode_ii: g(1),
+            mixed: g(2),
+        },
+        homophase: ModeRow {
+            mode_i: g(3),
+            mode_ii: g(4),
+            mixed: g(5),
+        },
+        interphase: ModeRow {
+            mode_i: g(6),
+            mode_ii: g(7),
+            mixed: g(8),
+        },
+        total: 0,
+    };
+    CrackRow {
+        total: (0..9).map(g).sum(),
+        ..c
+    }
+}
+
+/// Every stored result of a sweep, one row per realization, ordered by job.
+pub async fn load_rows(pool: &SqlitePool, id: i64) -> AppResult<Vec<ResultRow>> {
+    load_rows_since(pool, id, 0).await
+}
+
+/// The results of a sweep stored after sequence number `since` (`results.id`: one writer
+/// assigns it in commit order and a reader sees a committed prefix, so polling with the
+/// largest `seq` seen misses nothing, whichever jobs finish first), ordered by job.
+pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResult<Vec<ResultRow>> {
+    let rows = sqlx::query(
+        "SELECT r.job_id, r.point_id, p.params, r.seed, r.realization, r.attempt,
+                r.peak_stress_mpa, r.youngs_modulus_gpa, r.poisson_ratio, r.strain_at_peak,
+                r.crack_initiation_mpa, r.crack_damage_mpa, r.wall_s, r.stopped_because, r.worker,
+                r.intraphase_mode_i, r.intraphase_mode_ii, r.intraphase_mixed,
+                r.homophase_mode_i, r.homophase_mode_ii, r.homophase_mixed,
+                r.interphase_mode_i, r.interphase_mode_ii, r.interphase_mixed, r.id
+         FROM results r JOIN points p ON p.id = r.point_id
+         WHERE r.sweep_id = ?1 AND r.id > ?2 ORDER BY r.job_id",
+    )
+    .bind(id)
+    .bind(since)
+    .fetch_all(pool)
+    .await?;
+    let mut params_cache: HashMap<i64, serde_json::Value> = HashMap::new();
+    rows.iter()
+        .map(|r| {
+            let point: i64 = r.get(1);
+            let params = match params_cache.get(&point) {
+                Some(v) => v.clone(),
+                None => {
+                    let v: serde_json::Value = serde_json::from_str(r.get::<&str, _>(2))
+                        .map_err(|e| AppError::Internal(format!("point {point} params: {e}")))?;
+                    params_cache.insert(point, v.clone());
+                    v
+                }
+            };
+            Ok(ResultRow {
+                job: r.get(0),
+                seq: r.get(24),
+                point,
+                params,
+                seed: r.get(3),
+                realization: r.get(4),
+                attempt: r.get(5),
+                peak_stress_mpa: r.get(6),
+                youngs_modulus_gpa: r.get(7),
+                poisson_ratio: r.get(8),
+                strain_at_peak: r.get(9),
+                crack_initiation_mpa: r.get(10),
+                crack_damage_mpa: r.get(11),
+                wall_s: r.get(12),
+                stopped_because: r.get(13),
+                worker: r.get(14),
+                cracks: crack_row(r, 15),
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,216 @@
+//! The statistics of a sweep, point by point: moments from the running aggregates that each
+//! stored result updates (`point_stats`), order statistics and the Weibull fit over the
+//! point's value lists (`point_values`), and the crack composition.
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+use sqlx::{Row, SqlitePool};
+use utoipa::ToSchema;
+
+use super::math::{self, Describe, Sums};
+use crate::error::{AppError, AppResult};
+use crate::results::{CrackRow, crack_row, sweep_axes};
+
+/// Weibull fit of peak stress.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct WeibullOut {
+    /// Weibull modulus (shape) m.
+    pub modulus: f64,
+    /// Scale, MPa.
+    pub scale_mpa: f64,
+}
+
+/// Fractions of all broken joints at a point.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CrackFractions {
+    /// By boundary kind: intraphase, homophase, interphase.
+    pub by_kind: HashMap<String, f64>,
+    /// By mode: mode_i, mode_ii, mixed.
+    pub by_mode: HashMap<String, f64>,
+}
+
+/// Statistics of one point.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct PointStats {
+    /// Point id.
+    pub point: i64,
+    /// Index of the point within the sweep.
+    pub index: i64,
+    /// The point's parameter values.
+    #[schema(value_type = Object)]
+    pub params: serde_json::Value,
+    /// Results stored for this point.
+    pub n: u64,
+    /// Peak stress, MPa.
+    pub peak_stress_mpa: Describe,
+    /// Young's modulus, GPa.
+    pub youngs_modulus_gpa: Describe,
+    /// Poisson's ratio.
+    pub poisson_ratio: Describe,
+    /// Maximum-likelihood Weibull fit of peak stress (null below two distinct values).
+    pub weibull: Option<WeibullOut>,
+    /// Broken joints summed over the point's realizations.
+    pub cracks: CrackRow,
+    /// Mean broken joints per realization.
+    pub cracks_per_realization: Option<f64>,
+    /// Crack composition (null when no joint broke).
+    pub crack_fractions: Option<CrackFractions>,
+}
+
+/// `GET /sweeps/{id}/stats`.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct StatsResponse {
+    /// Sweep id.
+    pub sweep: i64,
+    /// Axis paths, in submission order.
+    pub axes: Vec<String>,
+    /// One entry per point, in point order.
+    pub points: Vec<PointStats>,
+}
+
+fn sums(r: &sqlx::sqlite::SqliteRow, at: usize) -> Sums {
+    Sums {
+        n: r.get::<i64, _>("n") as u64,
+        sum: r.get(at),
+        sum_sq: r.get(at + 1),
+        min: r.get(at + 2),
+        max: r.get(at + 3),
+    }
+}
+
+/// Decode little-endian f64 bytes.
+fn f64s(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+/// Compute a sweep's statistics. Count, sums, sums of squares, extremes and crack sums are
+/// SQL's (maintained per point in `point_stats` by each result's transaction); order
+/// statistics and the Weibull fit are Rust's, over the point's values.
+pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsResponse> {
+    let axes = sweep_axes(pool, id).await?;
+    let points: Vec<(i64, i64, String)> =
+        sqlx::query_as("SELECT id, idx, params FROM points WHERE sweep_id = ?1 ORDER BY idx")
+            .bind(id)
+            .fetch_all(pool)
+            .await?;
+    let rows = sqlx::query(
+        "SELECT point_id, n, peak_sum, peak_sum_sq, peak_min, peak_max,
+                e_sum, e_sum_sq, e_min, e_max, nu_sum, nu_sum_sq, nu_min, nu_max,
+                intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
+                homophase_mode_i, homophase_mode_ii, homophase_mixed,
+                interphase_mode_i, interphase_mode_ii, interphase_mixed
+         FROM point_stats WHERE sweep_id = ?1",
+    )
+    .bind(id)
+    .fetch_all(pool)
+    .await?;
+    // In table order (by point, then chunk: the primary key), which the sweep index does
+    // not give; sorted below.
+    let chunks =
+        sqlx::query("SELECT point_id, peak, e, nu, chunk FROM point_values WHERE sweep_id = ?1")
+            .bind(id)
+            .fetch_all(pool)
+            .await?;
+    // The numerics are CPU work: off the async runtime.
+    tokio::task::spawn_blocking(move || assemble(id, axes, points, &rows, &chunks))
+        .await
+        .map_err(|e| AppError::Internal(format!("stats task: {e}")))?
+}
+
+/// Assemble the statistics of sweep `id` from its points, their `point_stats` rows and their
+/// value chunks (CPU work: run it off the async runtime).
+fn assemble(
+    id: i64,
+    axes: Vec<String>,
+    points: Vec<(i64, i64, String)>,
+    rows: &[sqlx::sqlite::SqliteRow],
+    chunks: &[sqlx::sqlite::SqliteRow],
+) -> AppResult<StatsResponse> {
+    let by_point: HashMap<i64, &sqlx::sqlite::SqliteRow> =
+        rows.iter().map(|r| (r.get::<i64, _>(0), r)).collect();
+    // Each point's value chunks, in chunk order.
+    let mut values: HashMap<i64, Vec<&sqlx::sqlite::SqliteRow>> = HashMap::new();
+    for c in chunks {
+        values.entry(c.get::<i64, _>(0)).or_default().push(c);
+    }
+    for list in values.values_mut() {
+        list.sort_by_key(|c| c.get::<i64, _>(4));
+    }
+    let lists = |pid: i64| -> [Vec<f64>; 3] {
+        let mut out: [Vec<f64>; 3] = Default::default();
+        for c in values.get(&pid).into_iter().flatten() {
+            for (k, list) in out.iter_mut().enumerate() {
+                list.extend(f64s(c.get::<&[u8], _>(k + 1)));
+            }
+        }
+        out
+    };
+    let empty = Sums {
+        n: 0,
+        sum: 0.0,
+        sum_sq: 0.0,
+        min: f64::NAN,
+        max: f64::NAN,
+    };
+    // Points are independent: fit them in parallel (order is kept).
+    let out = points
+        .into_par_iter()
+        .map(|(pid, idx, params)| {
+            let (sp, se, sn, cracks) = match by_point.get(&pid) {
+                Some(r) => (sums(r, 2), sums(r, 6), sums(r, 10), crack_row(r, 14)),
+                None => (empty, empty, empty, CrackRow::default()),
+            };
+            let [mut peak, mut e, mut nu] = lists(pid);
+            let fractions = (cracks.total > 0).then(|| {
+                let t = cracks.total as f64;
+                let kinds = [
+                    ("intraphase", cracks.intraphase),
+                    ("homophase", cracks.homophase),
+                    ("interphase", cracks.interphase),
+                ];
+                CrackFractions {
+                    by_kind: kinds
+                        .iter()
+                        .map(|(k, m)| (k.to_string(), (m.mode_i + m.mode_ii + m.mixed) as f64 / t))
+                        .collect(),
+                    by_mode: [
+                        ("mode_i", kinds.iter().map(|(_, m)| m.mode_i).sum::<u64>()),
+                        ("mode_ii", kinds.iter().map(|(_, m)| m.mode_ii).sum::<u64>()),
+                        ("mixed", kinds.iter().map(|(_, m)| m.mixed).sum::<u64>()),
+                    ]
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), v as f64 / t))
+                    .collect(),
+                }
+            });
+            let weibull = math::weibull_mle(&peak).map(|w| WeibullOut {
+                modulus: w.modulus,
+                scale_mpa: w.scale,
+            });
+            Ok(PointStats {
+                point: pid,
+                index: idx,
+                params: serde_json::from_str(&params)
+                    .map_err(|e| AppError::Internal(format!("point {pid} params: {e}")))?,
+                n: sp.n,
+                peak_stress_mpa: math::describe(&sp, &mut peak),
+                youngs_modulus_gpa: math::describe(&se, &mut e),
+                poisson_ratio: math::describe(&sn, &mut nu),
+                weibull,
+                cracks,
+                cracks_per_realization: (sp.n > 0).then(|| cracks.total as f64 / sp.n as f64),
+                crack_fractions: fractions,
+            })
+        })
+        .collect::<AppResult<Vec<_>>>()?;
+    Ok(StatsResponse {
+        sweep: id,
+        axes,
+        points: out,
+    })
+}

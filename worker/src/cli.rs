@@ -47,8 +47,8 @@ pub struct StudyArgs {
     /// which coarsen several knobs at once). Repeatable.
     #[arg(long)]
     pub compare: Vec<PathBuf>,
-    /// Reuse a run whose DIR/<knob>_<factor>/summary.json is already there for the same scene,
-    /// made by this same build of the worker (DIR/<knob>_<factor>/build.txt names it): an
+    /// Reuse a run whose `DIR/<knob>_<factor>/summary.json` is already there for the same scene,
+    /// made by this same build of the worker (`DIR/<knob>_<factor>/build.txt` names it): an
     /// interrupted study goes on where it stopped, and a rebuilt solver runs everything again.
     #[arg(long)]
     pub resume: bool,

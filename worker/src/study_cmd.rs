@@ -273,7 +273,7 @@ fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Sum
     (summary.scene == scene.to_value()).then_some(summary)
 }
 
-/// The file in a run's directory that names the build that made it (see [`build_id`]).
+/// The file in a run's directory that names the build that made it (see `build_id`).
 pub const BUILD_FILE: &str = "build.txt";
 
 /// What identifies this build of the worker for `--resume`: the core version and a hash of

@@ -134,7 +134,7 @@ INSERT INTO point_values (point_id, sweep_id, chunk, peak, e, nu)
 const INSERT_SPECIMEN: &str = "INSERT INTO specimens (job_id, svg) VALUES (?1, ?2)";
 
 /// Store the result of a valid lease and mark the job succeeded: the fenced UPDATE
-/// ([`MARK_SUCCEEDED`]) first; only when it marked the job, the results row, the point's
+/// (`MARK_SUCCEEDED`) first; only when it marked the job, the results row, the point's
 /// aggregates and value lists, and the specimen picture when given. When the UPDATE matched
 /// nothing (refused, a repeat, or not this job's) nothing is written and one read tells which.
 /// The caller runs it in a transaction, so an error part-way leaves nothing behind.

@@ -14,7 +14,6 @@ pub mod scene;
 pub mod solver;
 pub mod summary;
 pub mod topology;
-pub mod wire;
 
 pub use scene::{Scene, SceneError};
 pub use summary::Summary;

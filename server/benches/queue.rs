@@ -21,8 +21,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use common::{TestServer, granite};
-use grainfrac_server::routes::results::compute_stats;
 use grainfrac_server::routes::sweeps::{NewSweep, insert_sweep};
+use grainfrac_server::stats::compute_stats;
 use grainfrac_server::{Db, expand};
 use serde_json::json;
 
@@ -246,7 +246,7 @@ async fn big_sweep_empty(db: &Db, points: usize, realizations: u32) -> i64 {
     let base = expand::base_scene(&granite()).unwrap();
     let values: Vec<serde_json::Value> =
         (0..points).map(|i| json!(2.0 + i as f64 * 0.01)).collect();
-    let axes = vec![grainfrac_core::wire::Axis {
+    let axes = vec![grainfrac_api::Axis {
         path: "boundaries.interphase.tensile_strength_mpa".into(),
         values: Some(values),
         min: None,
@@ -308,7 +308,7 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
         .await
         .unwrap();
     // The per-point aggregates the server keeps up to date result by result.
-    grainfrac_server::routes::results::rebuild_point_stats(&mut tx, id)
+    grainfrac_server::queue::rebuild_point_stats(&mut tx, id)
         .await
         .unwrap();
     tx.commit().await.unwrap();
@@ -457,7 +457,7 @@ async fn main() {
         let t = Instant::now();
         let n_fit = peaks
             .iter()
-            .filter_map(|p| grainfrac_server::stats::weibull_mle(p))
+            .filter_map(|p| grainfrac_server::stats::math::weibull_mle(p))
             .count();
         fits.push(t.elapsed().as_secs_f64() * 1000.0);
         assert_eq!(n_fit, points);

@@ -38,7 +38,7 @@ use grainfrac_core::summary::Summary;
 
 use crate::CliError;
 use crate::cli::StudyArgs;
-use crate::run_cmd::{init_logging, load_scene};
+use crate::run_cmd::{check_outputs, init_logging, load_scene};
 
 /// How a knob is varied.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,9 +150,11 @@ fn plan(scene: &Scene) -> Vec<Planned> {
 /// Run `study`.
 pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.scene)?;
+    check_outputs(&scene)?;
     let mut planned = plan(&scene);
     for (i, path) in args.compare.iter().enumerate() {
         let other = load_scene(path)?;
+        check_outputs(&other)?;
         planned.push(Planned {
             axis: COMPARE.into(),
             factor: 1.0,
@@ -271,7 +273,7 @@ fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Sum
     (summary.scene == scene.to_value()).then_some(summary)
 }
 
-/// The file in a run's directory that names the build that made it (see [`build_id`]).
+/// The file in a run's directory that names the build that made it (see `build_id`).
 pub const BUILD_FILE: &str = "build.txt";
 
 /// What identifies this build of the worker for `--resume`: the core version and a hash of

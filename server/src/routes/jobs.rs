@@ -5,23 +5,20 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::post;
 use axum::{Json, Router};
-use grainfrac_core::wire::{
+use grainfrac_api::{
     ClaimRequest, ClaimResponse, ErrorBody, FailRequest, FailResponse, HeartbeatRequest,
     HeartbeatResponse, ResultRequest, ResultResponse,
 };
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
-
 use axum::http::HeaderValue;
 use axum::http::header::CONTENT_TYPE;
 
-use crate::AppState;
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::extract::ApiJson;
 use crate::queue::{self, Completed, Refusal};
-use sqlx::SqliteConnection;
+use crate::scene_template::SceneTemplate;
+use crate::state::AppState;
 
 /// The worker routes.
 pub fn routes() -> Router<AppState> {
@@ -71,16 +68,9 @@ pub async fn claim(
             "give a worker name of 1 to 200 characters",
         ));
     }
-    let token = queue::new_token();
     let now = now_ms();
-    let cfg = state.queue;
-    let (lease, (worker, _)) = state
-        .writer
-        .run((req.worker, token), move |c, (worker, token)| {
-            Box::pin(async move { queue::claim(c, &cfg, worker, token, now).await })
-        })
-        .await?;
-    state.worker_seen(&worker, now, lease.is_some());
+    let lease = state.writer.claim(&req.worker, now).await?;
+    state.worker_seen(&req.worker, now, lease.is_some());
     let Some(lease) = lease else {
         return Ok(StatusCode::NO_CONTENT.into_response());
     };
@@ -138,116 +128,6 @@ fn claim_body(
     Ok(body)
 }
 
-/// Cached [`SceneTemplate`]s by point id. Points are written once, with their sweep, and never
-/// changed or deleted, so an entry stays right; the map is emptied when it gets large.
-#[derive(Debug, Default)]
-pub struct SceneTemplates(Mutex<HashMap<i64, Arc<SceneTemplate>>>);
-
-/// Points whose templates are kept (a few kB each).
-const SCENE_TEMPLATES_KEPT: usize = 16_384;
-
-impl SceneTemplates {
-    /// The template of point `point`, whose stored scene is `stored` (built on first use).
-    pub fn get(&self, point: i64, stored: &str) -> Result<Arc<SceneTemplate>, serde_json::Error> {
-        if let Some(t) = self.0.lock().expect("scene templates lock").get(&point) {
-            return Ok(t.clone());
-        }
-        let t = Arc::new(SceneTemplate::new(stored)?);
-        let mut map = self.0.lock().expect("scene templates lock");
-        if map.len() >= SCENE_TEMPLATES_KEPT {
-            map.clear();
-        }
-        map.insert(point, t.clone());
-        Ok(t)
-    }
-}
-
-/// A point's scene as the JSON text [`queue::Lease::scene`] serialises, cut at the two places
-/// where the job's `seed` and `realization` go: built once per point by serialising the scene
-/// with two sentinel numbers and splitting at them. When a sentinel is not found exactly once
-/// (it occurs elsewhere in the scene), the template keeps the parsed scene and serialises it
-/// per claim instead.
-#[derive(Debug)]
-pub enum SceneTemplate {
-    /// Text before, between and after the two numbers; `seed_first` tells their order.
-    Cut {
-        /// The three pieces of text.
-        parts: [String; 3],
-        /// Whether the seed comes before the realization.
-        seed_first: bool,
-    },
-    /// The stored scene, parsed.
-    Parsed(serde_json::Value),
-}
-
-impl SceneTemplate {
-    const SEED: u64 = 18_446_744_073_709_551_557;
-    const REALIZATION: u64 = 18_446_744_073_709_551_533;
-
-    /// The template of the stored scene text `stored`.
-    pub fn new(stored: &str) -> Result<SceneTemplate, serde_json::Error> {
-        let mut scene: serde_json::Value = serde_json::from_str(stored)?;
-        if !scene.is_object() {
-            return Ok(SceneTemplate::Parsed(scene));
-        }
-        let original = scene.clone();
-        scene["seed"] = serde_json::Value::from(Self::SEED);
-        scene["realization"] = serde_json::Value::from(Self::REALIZATION);
-        let text = serde_json::to_string(&scene)?;
-        let (seed, real) = (Self::SEED.to_string(), Self::REALIZATION.to_string());
-        let once = |needle: &str| {
-            let mut it = text.match_indices(needle);
-            match (it.next(), it.next()) {
-                (Some((i, _)), None) => Some(i),
-                _ => None,
-            }
-        };
-        let (Some(s), Some(r)) = (once(&seed), once(&real)) else {
-            return Ok(SceneTemplate::Parsed(original));
-        };
-        let ((a, a_len), (b, b_len)) = if s < r {
-            ((s, seed.len()), (r, real.len()))
-        } else {
-            ((r, real.len()), (s, seed.len()))
-        };
-        Ok(SceneTemplate::Cut {
-            parts: [
-                text[..a].to_string(),
-                text[a + a_len..b].to_string(),
-                text[b + b_len..].to_string(),
-            ],
-            seed_first: s < r,
-        })
-    }
-
-    /// Append the scene of the job (`seed`, `realization`) to `out`.
-    pub fn write(&self, out: &mut Vec<u8>, seed: u64, realization: u64) {
-        match self {
-            SceneTemplate::Cut { parts, seed_first } => {
-                let (x, y) = if *seed_first {
-                    (seed, realization)
-                } else {
-                    (realization, seed)
-                };
-                out.extend_from_slice(parts[0].as_bytes());
-                out.extend_from_slice(x.to_string().as_bytes());
-                out.extend_from_slice(parts[1].as_bytes());
-                out.extend_from_slice(y.to_string().as_bytes());
-                out.extend_from_slice(parts[2].as_bytes());
-            }
-            SceneTemplate::Parsed(scene) => {
-                let mut scene = scene.clone();
-                if scene.is_object() || scene.is_null() {
-                    scene["seed"] = serde_json::Value::from(seed);
-                    scene["realization"] = serde_json::Value::from(realization);
-                }
-                // Serialising a Value into a Vec cannot fail.
-                let _ = serde_json::to_writer(out, &scene);
-            }
-        }
-    }
-}
-
 /// Extend a lease; 409 when it is lost or the sweep was cancelled.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/heartbeat", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
@@ -271,16 +151,12 @@ pub async fn heartbeat(
             "must be a number in [0, 1]",
         ));
     }
-    let (cfg, now) = (state.queue, now_ms());
-    let (r, _) = state
+    let now = now_ms();
+    let expires = state
         .writer
-        .run(req, move |c, req| {
-            Box::pin(async move {
-                queue::heartbeat(c, &cfg, job, &req.lease_token, req.progress, now).await
-            })
-        })
-        .await?;
-    let expires = r.map_err(|e| refused(job, e))?;
+        .heartbeat(job, req.lease_token, req.progress, now)
+        .await?
+        .map_err(|e| refused(job, e))?;
     Ok(Json(HeartbeatResponse {
         lease_expires_at: rfc3339(expires),
         lease_s: lease_s(&state),
@@ -326,13 +202,13 @@ pub async fn result(
     let summary_json = serde_json::to_string(&req.summary)
         .map_err(|e| AppError::Internal(format!("summary serialisation: {e}")))?;
     let now = now_ms();
-    let (r, (req, _)) = state
+    let posted = (req.summary.seed, req.summary.realization);
+    let stored = match state
         .writer
-        .run((req, summary_json), move |c, (req, summary_json)| {
-            Box::pin(store_result(c, job, req, summary_json, now))
-        })
-        .await?;
-    let stored = match r.map_err(|e| refused(job, e))? {
+        .store_result(job, req, summary_json, now)
+        .await?
+        .map_err(|e| refused(job, e))?
+    {
         Completed::Stored(sweep) => {
             state.bump_generation(sweep);
             state.metrics.result_stored(now);
@@ -340,14 +216,13 @@ pub async fn result(
         }
         Completed::Repeat => false,
         Completed::WrongJob(seed, realization) => {
-            let s = &req.summary;
             return Err(AppError::invalid(
                 "wrong_result",
                 "summary.realization",
                 format!(
                     "job {job} is seed {seed}, realization {realization}; the summary is seed \
                      {}, realization {}",
-                    s.seed, s.realization
+                    posted.0, posted.1
                 ),
             ));
         }
@@ -371,29 +246,6 @@ fn check_specimen_svg(svg: &str) -> AppResult<()> {
     }
 }
 
-/// Everything a validated result post writes, inside the writer's batch transaction:
-/// the job's state, the result row, its specimen picture and the point's aggregates
-/// ([`queue::complete_with_specimen`]), so they commit or vanish together.
-async fn store_result(
-    conn: &mut SqliteConnection,
-    job: i64,
-    req: &ResultRequest,
-    summary_json: &str,
-    now: i64,
-) -> Result<Result<Completed, Refusal>, sqlx::Error> {
-    queue::complete_with_specimen(
-        conn,
-        job,
-        &req.lease_token,
-        &req.summary,
-        summary_json,
-        req.curve.as_deref(),
-        req.specimen_svg.as_deref(),
-        now,
-    )
-    .await
-}
-
 /// Give up on a lease: retryable failures are requeued (attempt + 1) unless out of attempts.
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
@@ -409,20 +261,11 @@ pub async fn fail(
     tracing::Span::current().record("job", job);
     let message: String = req.message.chars().take(4000).collect();
     let now = now_ms();
-    let (r, (_, message)) = state
+    let (job_state, attempt) = state
         .writer
-        .run((req, message), move |c, (req, message)| {
-            Box::pin(queue::fail(
-                c,
-                job,
-                &req.lease_token,
-                message,
-                req.retryable,
-                now,
-            ))
-        })
-        .await?;
-    let (job_state, attempt) = r.map_err(|e| refused(job, e))?;
+        .fail(job, req.lease_token, message.clone(), req.retryable, now)
+        .await?
+        .map_err(|e| refused(job, e))?;
     tracing::info!(state = job_state.as_str(), attempt, %message, "worker reported failure");
     Ok(Json(FailResponse {
         state: job_state,

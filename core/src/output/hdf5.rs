@@ -12,11 +12,17 @@
 //! /cohesive/xdmf_quad    c×4 u32 [A.P, A.Q, B.Q, B.P] (perimeter order, for XDMF)
 //! /curve/<column>        one f64 dataset per curve.csv column
 //! /snapshots/NNNN/       attribute time_s; displacement n×2 f64 (m), stress e×3 f64
-//!                        (σxx σyy σxy, Pa), damage c f64, broken_mode c u8 (0 intact, 1 I,
-//!                        2 II, 3 mixed)
+//!                        (σxx σyy σxy, Pa), stress_tensor e×6 f64 (σxx σyy σzz σxy σyz σxz,
+//!                        Pa, plane strain: see [`super::xdmf::stress_tensor6`]), damage c f64,
+//!                        broken_mode c u8 (0 intact, 1 I, 2 II, 3 mixed)
 //! /cracks/               cohesive u32, kind u8, mode u8, time_s f64, x f64, y f64 (initial
 //!                        midpoint of the joint, m), in the order they broke
 //! ```
+//!
+//! Every dataset has a string attribute `units` (`m`, `Pa`, `MPa`, `s`, `N`, `J`, or `1` for
+//! dimensionless numbers, indices and codes); the stress datasets also have `components` (their
+//! column order, e.g. `xx yy zz xy yz xz`). `stress_tensor` and the `units` attributes were added
+//! to layout 1 without renumbering it: nothing a layout-1 reader finds has moved or changed.
 
 use std::path::Path;
 
@@ -24,6 +30,7 @@ use h5::types::VarLenUnicode;
 use hdf5_metno as h5;
 use ndarray::ArrayView2;
 
+use super::xdmf::{TENSOR6_COMPONENTS, stress_tensor6};
 use crate::labtest::{CURVE_COLUMNS, RunResult};
 use crate::scene::Scene;
 use crate::summary::CORE_VERSION;
@@ -31,21 +38,40 @@ use crate::summary::CORE_VERSION;
 /// The layout version written as the root attribute `grainfrac_layout`.
 pub const LAYOUT_VERSION: u32 = 1;
 
-fn put_1d<T: h5::H5Type>(g: &h5::Group, name: &str, data: &[T]) -> h5::Result<()> {
-    g.new_dataset_builder().with_data(data).create(name)?;
-    Ok(())
+fn put_1d<T: h5::H5Type>(
+    g: &h5::Group,
+    name: &str,
+    units: &str,
+    data: &[T],
+) -> h5::Result<h5::Dataset> {
+    let d = g.new_dataset_builder().with_data(data).create(name)?;
+    put_str_attr(&d, "units", units)?;
+    Ok(d)
 }
 
 fn put_2d<T: h5::H5Type + Copy>(
     g: &h5::Group,
     name: &str,
+    units: &str,
     cols: usize,
     flat: &[T],
-) -> h5::Result<()> {
+) -> h5::Result<h5::Dataset> {
     let view = ArrayView2::from_shape((flat.len() / cols, cols), flat)
         .map_err(|e| h5::Error::from(e.to_string().as_str()))?;
-    g.new_dataset_builder().with_data(view).create(name)?;
-    Ok(())
+    let d = g.new_dataset_builder().with_data(view).create(name)?;
+    put_str_attr(&d, "units", units)?;
+    Ok(d)
+}
+
+/// The unit of a curve.csv column, from its name's suffix.
+fn curve_units(column: &str) -> &'static str {
+    match column.rsplit('_').next() {
+        Some("s") => "s",
+        Some("mpa") => "MPa",
+        Some("n") => "N",
+        Some("j") => "J",
+        _ => "1",
+    }
 }
 
 fn put_str_attr(loc: &h5::Location, name: &str, value: &str) -> h5::Result<()> {
@@ -80,28 +106,28 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
         .zip(&mesh.node_y)
         .flat_map(|(x, y)| [*x, *y])
         .collect();
-    put_2d(&g, "nodes", 2, &nodes)?;
+    put_2d(&g, "nodes", "m", 2, &nodes)?;
     let tris: Vec<u32> = (0..3 * mesh.n_triangles() as u32).collect();
-    put_2d(&g, "triangles", 3, &tris)?;
-    put_1d(&g, "triangle_grain", &mesh.tri_grain)?;
-    put_1d(&g, "triangle_phase", &mesh.tri_phase)?;
+    put_2d(&g, "triangles", "1", 3, &tris)?;
+    put_1d(&g, "triangle_grain", "1", &mesh.tri_grain)?;
+    put_1d(&g, "triangle_phase", "1", &mesh.tri_phase)?;
 
     let g = file.create_group("cohesive")?;
     let cn: Vec<u32> = mesh.coh_nodes.iter().flatten().copied().collect();
-    put_2d(&g, "nodes", 4, &cn)?;
+    put_2d(&g, "nodes", "1", 4, &cn)?;
     let quad: Vec<u32> = mesh
         .coh_nodes
         .iter()
         .flat_map(|&[ap, aq, bp, bq]| [ap, aq, bq, bp])
         .collect();
-    put_2d(&g, "xdmf_quad", 4, &quad)?;
+    put_2d(&g, "xdmf_quad", "1", 4, &quad)?;
     let kind: Vec<u8> = mesh.coh_kind.iter().map(|k| *k as u8).collect();
-    put_1d(&g, "kind", &kind)?;
+    put_1d(&g, "kind", "1", &kind)?;
 
     let g = file.create_group("curve")?;
     for (k, name) in CURVE_COLUMNS.iter().enumerate() {
         let col: Vec<f64> = result.curve.points.iter().map(|p| p.values()[k]).collect();
-        put_1d(&g, name, &col)?;
+        put_1d(&g, name, curve_units(name), &col)?;
     }
 
     let snaps = file.create_group("snapshots")?;
@@ -111,11 +137,15 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
             .create("time_s")?
             .write_scalar(&s.time_s)?;
         let d: Vec<f64> = s.ux.iter().zip(&s.uy).flat_map(|(x, y)| [*x, *y]).collect();
-        put_2d(&g, "displacement", 2, &d)?;
+        put_2d(&g, "displacement", "m", 2, &d)?;
         let st: Vec<f64> = s.stress.iter().flatten().copied().collect();
-        put_2d(&g, "stress", 3, &st)?;
-        put_1d(&g, "damage", &s.damage)?;
-        put_1d(&g, "broken_mode", &s.broken_mode)?;
+        let d = put_2d(&g, "stress", "Pa", 3, &st)?;
+        put_str_attr(&d, "components", "xx yy xy")?;
+        let t6 = stress_tensor6(mesh, s, scene);
+        let d = put_2d(&g, "stress_tensor", "Pa", 6, &t6)?;
+        put_str_attr(&d, "components", &TENSOR6_COMPONENTS.join(" "))?;
+        put_1d(&g, "damage", "1", &s.damage)?;
+        put_1d(&g, "broken_mode", "1", &s.broken_mode)?;
     }
 
     let g = file.create_group("cracks")?;
@@ -123,21 +153,25 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
     put_1d(
         &g,
         "cohesive",
+        "1",
         &b.iter().map(|j| j.cohesive).collect::<Vec<u32>>(),
     )?;
     put_1d(
         &g,
         "kind",
+        "1",
         &b.iter().map(|j| j.kind as u8).collect::<Vec<u8>>(),
     )?;
     put_1d(
         &g,
         "mode",
+        "1",
         &b.iter().map(|j| j.mode as u8).collect::<Vec<u8>>(),
     )?;
     put_1d(
         &g,
         "time_s",
+        "s",
         &b.iter().map(|j| j.time_s).collect::<Vec<f64>>(),
     )?;
     let mid = |j: &crate::solver::BrokenJoint, v: &[f64]| {
@@ -147,11 +181,13 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
     put_1d(
         &g,
         "x",
+        "m",
         &b.iter().map(|j| mid(j, &mesh.node_x)).collect::<Vec<f64>>(),
     )?;
     put_1d(
         &g,
         "y",
+        "m",
         &b.iter().map(|j| mid(j, &mesh.node_y)).collect::<Vec<f64>>(),
     )?;
     file.close()?;

@@ -12,8 +12,9 @@
 //! /cohesive/xdmf_quad    c×4 u32 [A.P, A.Q, B.Q, B.P] (perimeter order, for XDMF)
 //! /curve/<column>        one f64 dataset per curve.csv column
 //! /snapshots/NNNN/       attribute time_s; displacement n×2 f64 (m), stress e×3 f64
-//!                        (σxx σyy σxy, Pa), stress_tensor e×6 f64 (σxx σyy σzz σxy σyz σxz,
-//!                        Pa, plane strain: see [`super::xdmf::stress_tensor6`]), damage c f64,
+//!                        (σxx σyy σxy, Pa), stress_tensor e×9 f64 (the symmetric 3×3 Cauchy
+//!                        stress row by row, Pa, plane strain: see [`super::xdmf::stress_tensor`]),
+//!                        damage c f64,
 //!                        broken_mode c u8 (0 intact, 1 I, 2 II, 3 mixed)
 //! /cracks/               cohesive u32, kind u8, mode u8, time_s f64, x f64, y f64 (initial
 //!                        midpoint of the joint, m), in the order they broke
@@ -21,7 +22,7 @@
 //!
 //! Every dataset has a string attribute `units` (`m`, `Pa`, `MPa`, `s`, `N`, `J`, or `1` for
 //! dimensionless numbers, indices and codes); the stress datasets also have `components` (their
-//! column order, e.g. `xx yy zz xy yz xz`). `stress_tensor` and the `units` attributes were added
+//! column order, e.g. `xx xy xz yx yy yz zx zy zz`). `stress_tensor` and the `units` attributes were added
 //! to layout 1 without renumbering it: nothing a layout-1 reader finds has moved or changed.
 
 use std::path::Path;
@@ -30,7 +31,7 @@ use h5::types::VarLenUnicode;
 use hdf5_metno as h5;
 use ndarray::ArrayView2;
 
-use super::xdmf::{TENSOR6_COMPONENTS, stress_tensor6};
+use super::xdmf::{TENSOR_COMPONENTS, stress_tensor};
 use crate::labtest::{CURVE_COLUMNS, RunResult};
 use crate::scene::Scene;
 use crate::summary::CORE_VERSION;
@@ -141,9 +142,9 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
         let st: Vec<f64> = s.stress.iter().flatten().copied().collect();
         let d = put_2d(&g, "stress", "Pa", 3, &st)?;
         put_str_attr(&d, "components", "xx yy xy")?;
-        let t6 = stress_tensor6(mesh, s, scene);
-        let d = put_2d(&g, "stress_tensor", "Pa", 6, &t6)?;
-        put_str_attr(&d, "components", &TENSOR6_COMPONENTS.join(" "))?;
+        let t = stress_tensor(mesh, s, scene);
+        let d = put_2d(&g, "stress_tensor", "Pa", 9, &t)?;
+        put_str_attr(&d, "components", &TENSOR_COMPONENTS.join(" "))?;
         put_1d(&g, "damage", "1", &s.damage)?;
         put_1d(&g, "broken_mode", "1", &s.broken_mode)?;
     }

@@ -6,11 +6,15 @@
 //! over time (ParaView's ExtractBlock and MergeBlocks keep working when the time changes):
 //! - `triangles`: topology `/mesh/triangles`, geometry `/mesh/nodes` (initial positions; apply
 //!   ParaView's "Warp By Vector" with `displacement`), node attribute `displacement` (n×2, m),
-//!   cell attributes `stress` (`Tensor6`: σxx σyy σzz σxy σyz σxz, Pa, plane strain, from
-//!   `/snapshots/NNNN/stress_tensor`), `grain` and `phase`;
+//!   cell attributes `stress` (`Tensor`: the full symmetric 3×3 Cauchy stress, Pa, plane
+//!   strain, from `/snapshots/NNNN/stress_tensor`), `grain` and `phase`;
 //! - `cohesive`: the joints as quadrilaterals `/cohesive/xdmf_quad` (perimeter order A.P, A.Q,
 //!   B.Q, B.P), cell attributes `boundary_kind` (0 intraphase, 1 homophase, 2 interphase),
 //!   `damage` and `broken_mode` (0 intact, 1 I, 2 II, 3 mixed).
+//!
+//! The stress is a 9-component `Tensor`, not a `Tensor6`: ParaView 5.11's readers disagree on
+//! the order of a `Tensor6` (its XDMF 2 reader expands xx xy xz yy yz zz, its XDMF 3 readers
+//! label the six columns xx yy zz xy yz xz), while all three read the full tensor alike.
 //!
 //! XDMF has no unit field: each grid carries `<Information Name="units:ATTRIBUTE" Value=…/>`
 //! elements, and every dataset of `result.h5` has a `units` attribute. meshio's
@@ -22,18 +26,17 @@ use crate::labtest::{RunResult, Snapshot};
 use crate::scene::Scene;
 use crate::topology::FdemMesh;
 
-/// The order of the six components of [`stress_tensor6`], as XDMF's `Tensor6` and VTK's
-/// symmetric tensors expect them.
-pub const TENSOR6_COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "xy", "yz", "xz"];
+/// The order of the nine components of [`stress_tensor`]: the 3×3 tensor row by row.
+pub const TENSOR_COMPONENTS: [&str; 9] = ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"];
 
-/// The plane-strain Cauchy stress of every triangle of `snapshot` as six components per
-/// triangle ([`TENSOR6_COMPONENTS`], Pa), flattened row by row.
+/// The plane-strain Cauchy stress of every triangle of `snapshot` as a full symmetric 3×3
+/// tensor per triangle ([`TENSOR_COMPONENTS`], Pa), flattened.
 ///
 /// The in-plane components are the snapshot's. σzz is the out-of-plane stress that plane
 /// strain (F₃₃ = 1) leaves in the solver's St Venant–Kirchhoff law: S₃₃ = λ tr E, so
 /// σzz = λ (E₁₁ + E₂₂) / J, with F of each triangle from its initial and displaced corners and λ
 /// from its phase in `scene`. σyz = σxz = 0.
-pub fn stress_tensor6(mesh: &FdemMesh, snapshot: &Snapshot, scene: &Scene) -> Vec<f64> {
+pub fn stress_tensor(mesh: &FdemMesh, snapshot: &Snapshot, scene: &Scene) -> Vec<f64> {
     let lambda: Vec<f64> = scene
         .phases
         .iter()
@@ -42,7 +45,7 @@ pub fn stress_tensor6(mesh: &FdemMesh, snapshot: &Snapshot, scene: &Scene) -> Ve
             e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
         })
         .collect();
-    let mut out = Vec::with_capacity(6 * snapshot.stress.len());
+    let mut out = Vec::with_capacity(9 * snapshot.stress.len());
     for (t, &[sxx, syy, sxy]) in snapshot.stress.iter().enumerate() {
         let [a, b, c] = FdemMesh::tri_nodes(t);
         let (xa, ya) = (mesh.node_x[a], mesh.node_y[a]);
@@ -75,7 +78,8 @@ pub fn stress_tensor6(mesh: &FdemMesh, snapshot: &Snapshot, scene: &Scene) -> Ve
             .get(mesh.tri_phase[t] as usize)
             .copied()
             .unwrap_or(0.0);
-        out.extend_from_slice(&[sxx, syy, lam * tr_e / j, sxy, 0.0, 0.0]);
+        let szz = lam * tr_e / j;
+        out.extend_from_slice(&[sxx, sxy, 0.0, sxy, syy, 0.0, 0.0, 0.0, szz]);
     }
     out
 }
@@ -174,10 +178,10 @@ pub fn result_xdmf(result: &RunResult, h5_name: &str) -> String {
         ));
         out.push_str(&attribute(
             "stress",
-            "Tensor6",
+            "Tensor",
             "Cell",
             item(
-                &format!("{e} 6"),
+                &format!("{e} 9"),
                 "Float",
                 8,
                 &format!("{snap}/stress_tensor"),
@@ -245,14 +249,14 @@ mod tests {
     fn in_plane_components_are_the_snapshots_and_a_rigid_rotation_has_no_out_of_plane_stress() {
         let mesh = one_triangle();
         let (s, c) = 0.7f64.sin_cos();
-        let t = stress_tensor6(
+        let t = stress_tensor(
             &mesh,
             &snapshot(&mesh, |x, y| (c * x - s * y + 3.0, s * x + c * y)),
             &scene(),
         );
-        assert_eq!(t.len(), 6);
-        assert_eq!([t[0], t[1], t[3], t[4], t[5]], [1.0, 2.0, 3.0, 0.0, 0.0]);
-        assert!(t[2].abs() < 1e-3, "σzz of a rotation: {}", t[2]);
+        assert_eq!(t.len(), 9);
+        assert_eq!(&t[..8], &[1.0, 3.0, 0.0, 3.0, 2.0, 0.0, 0.0, 0.0]);
+        assert!(t[8].abs() < 1e-3, "σzz of a rotation: {}", t[8]);
     }
 
     #[test]
@@ -260,15 +264,15 @@ mod tests {
         let mesh = one_triangle();
         let scene = scene();
         let (a, b) = (1.002, 0.995);
-        let t = stress_tensor6(&mesh, &snapshot(&mesh, |x, y| (a * x, b * y)), &scene);
+        let t = stress_tensor(&mesh, &snapshot(&mesh, |x, y| (a * x, b * y)), &scene);
         let p = &scene.phases[0];
         let (e, nu) = (p.youngs_modulus_gpa * 1e9, p.poisson_ratio);
         let lambda = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
         let want = lambda * 0.5 * (a * a - 1.0 + b * b - 1.0) / (a * b);
         assert!(
-            (t[2] - want).abs() < 1e-9 * want.abs(),
+            (t[8] - want).abs() < 1e-9 * want.abs(),
             "{} vs {want}",
-            t[2]
+            t[8]
         );
     }
 }

@@ -1,6 +1,8 @@
 //! `grainfrac-worker run` through the real binary: the result files, an independent reader of
-//! the HDF5 file (h5dump), thread-count invariance, and bad scenes (exit 2, the field named,
-//! nothing written).
+//! the HDF5 file (h5dump; skipped without it unless `GRAINFRAC_REQUIRE_ALL=1`), thread-count
+//! invariance, and bad scenes (exit 2, the field named, nothing written).
+
+mod support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -49,9 +51,7 @@ fn h5dump(args: &[&str], file: &Path) -> String {
         .args(args)
         .arg(file)
         .output()
-        .unwrap_or_else(|e| {
-            panic!("h5dump is needed to check result.h5 independently ({e}): install hdf5-tools (Debian: apt-get install hdf5-tools)")
-        });
+        .expect("h5dump ran a moment ago");
     assert!(
         o.status.success(),
         "h5dump {args:?}: {}",
@@ -132,7 +132,20 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
         summary.cracks.total
     )));
 
+    let xdmf = std::fs::read_to_string(out.join("result.xdmf")).unwrap();
+    assert!(xdmf.contains("result.h5:/snapshots/0000/displacement"));
+    assert!(xdmf.contains("CollectionType=\"Temporal\""));
+    assert!(xdmf.contains("<Attribute Name=\"stress\" AttributeType=\"Tensor\" Center=\"Cell\">"));
+
     // Independent reader: h5dump.
+    let h5dump_found = support::program(
+        "h5dump",
+        &["--version"],
+        "hdf5-tools (Debian: apt-get install hdf5-tools)",
+    );
+    if support::needs("the h5dump checks of result.h5", h5dump_found).is_none() {
+        return;
+    }
     let h5 = out.join("result.h5");
     let layout = h5dump(&["-a", "/grainfrac_layout"], &h5);
     assert!(layout.contains("(0): 1"), "{layout}");
@@ -170,9 +183,10 @@ fn run_writes_summary_curve_svg_and_an_hdf5_file_h5dump_reads() {
         stress.contains(&format!("( {} )", rows.len())),
         "one value per curve row"
     );
-    let xdmf = std::fs::read_to_string(out.join("result.xdmf")).unwrap();
-    assert!(xdmf.contains("result.h5:/snapshots/0000/displacement"));
-    assert!(xdmf.contains("CollectionType=\"Temporal\""));
+    let tensor = h5dump(&["-H", "-d", "/snapshots/0000/stress_tensor"], &h5);
+    let e = summary.triangles;
+    assert!(tensor.contains(&format!("( {e}, 9 )")), "{tensor}");
+    assert!(tensor.contains("ATTRIBUTE \"units\""), "{tensor}");
 }
 
 #[test]

@@ -1,0 +1,72 @@
+//! Shared by the worker's integration tests: what to do when a test needs a program that is not
+//! installed.
+//!
+//! A test that needs an external program asks [`needs`]: on a machine without it the test
+//! prints why it is skipped (stderr) and returns early; with `GRAINFRAC_REQUIRE_ALL=1` (CI) a
+//! missing program fails the test instead.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Whether every external program is mandatory (`GRAINFRAC_REQUIRE_ALL=1`, set by `.ci/run`).
+pub fn require_all() -> bool {
+    std::env::var("GRAINFRAC_REQUIRE_ALL").is_ok_and(|v| v == "1")
+}
+
+/// `found` if it is `Ok`; otherwise skip `test` (print to stderr, `None`), or panic under
+/// `GRAINFRAC_REQUIRE_ALL=1`. The error names what is missing and how to install it.
+pub fn needs<T>(test: &str, found: Result<T, String>) -> Option<T> {
+    match found {
+        Ok(v) => Some(v),
+        Err(missing) if require_all() => {
+            panic!("{test}: {missing} (GRAINFRAC_REQUIRE_ALL=1, so this fails instead of skipping)")
+        }
+        Err(missing) => {
+            eprintln!("SKIPPED {test}: {missing} (set GRAINFRAC_REQUIRE_ALL=1 to fail instead)");
+            None
+        }
+    }
+}
+
+/// `program` if `program ARGS` starts and exits 0, else what to install.
+pub fn program(program: &str, args: &[&str], install: &str) -> Result<PathBuf, String> {
+    match Command::new(program).args(args).output() {
+        Ok(o) if o.status.success() => Ok(PathBuf::from(program)),
+        Ok(o) => Err(format!(
+            "`{program} {}` failed ({}): install {install}",
+            args.join(" "),
+            o.status
+        )),
+        Err(e) => Err(format!("{program} not found ({e}): install {install}")),
+    }
+}
+
+/// A Python 3 that imports all of `modules`: `GRAINFRAC_PYTHON` if set, else the first of
+/// `python3` on `PATH` and Debian's `/usr/bin/python3` that does.
+pub fn python_with(modules: &[&str]) -> Result<PathBuf, String> {
+    let install = "Debian: apt-get install -y python3 python3-meshio python3-h5py, \
+                   or point GRAINFRAC_PYTHON at a Python with them (pip install meshio h5py)";
+    let candidates: Vec<String> = match std::env::var("GRAINFRAC_PYTHON") {
+        Ok(p) => vec![p],
+        Err(_) => vec!["python3".into(), "/usr/bin/python3".into()],
+    };
+    let import = format!("import {}", modules.join(", "));
+    let mut why = Vec::new();
+    for p in &candidates {
+        match Command::new(p).args(["-c", &import]).output() {
+            Ok(o) if o.status.success() => return Ok(PathBuf::from(p)),
+            Ok(o) => {
+                let err = String::from_utf8_lossy(&o.stderr);
+                why.push(format!("{p}: {}", err.trim().lines().last().unwrap_or("")));
+            }
+            Err(e) => why.push(format!("{p}: {e}")),
+        }
+    }
+    Err(format!(
+        "no Python 3 with {} ({}): {install}",
+        modules.join(" and "),
+        why.join("; ")
+    ))
+}

@@ -2,12 +2,13 @@
 //! array against a running server completes a real sweep and every task exits 0.
 //!
 //! Needs a running Slurm cluster: `sudo bash deploy/slurm/ci-cluster.sh` brings up a single-node
-//! one. Without it this test fails (it does not skip) and says so.
+//! one. Without it this test skips, saying so, unless `GRAINFRAC_REQUIRE_ALL=1` (CI), where it
+//! fails.
 
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use grainfrac_tests::{Api, Server, bin, repo, sweep};
+use grainfrac_tests::{Api, Server, bin, needs, repo, sweep};
 
 fn slurm_is_up() -> Result<(), String> {
     let ping = Command::new("scontrol")
@@ -51,11 +52,14 @@ fn queued(job: &str) -> bool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_slurm_job_array_of_workers_completes_a_sweep() {
-    if let Err(why) = slurm_is_up() {
-        panic!(
-            "Slurm is not up ({why}). Bring up the single-node cluster first: \
+    let up = slurm_is_up().map_err(|why| {
+        format!(
+            "Slurm is not up ({why}); bring up the single-node cluster first: \
              `sudo bash deploy/slurm/ci-cluster.sh`"
-        );
+        )
+    });
+    if needs("a_slurm_job_array_of_workers_completes_a_sweep", up).is_none() {
+        return;
     }
     let dir = tempfile::tempdir().unwrap();
     let server = Server::start(dir.path(), &["--lease-s", "20"]).await;

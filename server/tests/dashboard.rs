@@ -4,7 +4,8 @@
 //! every sweep these tests make is named "synthetic …" and every specimen picture says
 //! "synthetic test picture", so no picture passes for a real simulation.
 //!
-//! Screenshots: `target/dashboard-screenshots/*.png`.
+//! Screenshots: `target/dashboard-screenshots/*.png`. Without Chromium and chromedriver the
+//! browser tests skip, saying what to install, unless `GRAINFRAC_REQUIRE_ALL=1` (CI).
 
 mod common;
 mod dashboard_support;
@@ -241,7 +242,9 @@ async fn sweep_page_draws_one_mark_per_result_and_updates_live() {
         post_synthetic(&s, lease).await;
     }
 
-    let b = Browser::start(1360, 1800).await;
+    let Some(b) = Browser::start(1360, 1800).await else {
+        return;
+    };
     b.goto(&s.url(&format!("/sweeps/{id}"))).await;
     b.wait_for(
         "document.querySelectorAll('#scatter-card .result-mark').length === 29",
@@ -515,7 +518,9 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
         .as_i64()
         .unwrap();
 
-    let b = Browser::start(1360, 900).await;
+    let Some(b) = Browser::start(1360, 900).await else {
+        return;
+    };
     b.goto(&s.url("/")).await;
     b.wait_for(
         "document.querySelectorAll('#sweep-list .sweep-row').length === 4",
@@ -747,7 +752,9 @@ async fn with_a_submitter_token_the_page_asks_for_it_once() {
         .await
         .unwrap();
     assert_eq!(r.status(), 200);
-    let b = Browser::start(1200, 700).await;
+    let Some(b) = Browser::start(1200, 700).await else {
+        return;
+    };
     b.goto(&s.url("/")).await;
     b.wait_for(
         "document.querySelector('#banner input[type=password]') !== null",

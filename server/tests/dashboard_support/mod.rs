@@ -2,7 +2,9 @@
 //! on a free loopback port, opens one headless Chromium session with a fresh profile, and
 //! offers navigation, script execution, clicks, polling and screenshots.
 //!
-//! No Chromium, no pass: [`Browser::start`] panics with the packages to install.
+//! No Chromium: [`Browser::start`] prints that the test is skipped and the packages to install,
+//! and returns `None` (the test returns early), unless `GRAINFRAC_REQUIRE_ALL=1` (CI), where it
+//! panics with the same message. Programs named explicitly ([`Browser::start_with`]) must exist.
 
 #![allow(dead_code)]
 
@@ -20,6 +22,28 @@ const ELEMENT: &str = "element-6066-11e4-a52e-4f735466cecf";
 const INSTALL: &str = "the dashboard tests drive headless Chromium: install it with \
     `apt-get update && apt-get install -y chromium chromium-driver` (Debian), or point \
     GRAINFRAC_CHROMIUM and GRAINFRAC_CHROMEDRIVER at a Chromium and its matching ChromeDriver";
+
+/// Whether every external program is mandatory (`GRAINFRAC_REQUIRE_ALL=1`, set by `.ci/run`).
+pub fn require_all() -> bool {
+    std::env::var("GRAINFRAC_REQUIRE_ALL").is_ok_and(|v| v == "1")
+}
+
+/// `found` if it is `Ok`; otherwise skip the current test (print why to stderr, `None`), or
+/// panic under `GRAINFRAC_REQUIRE_ALL=1`.
+pub fn needs<T>(found: Result<T, String>) -> Option<T> {
+    let thread = std::thread::current();
+    let test = thread.name().unwrap_or("this test");
+    match found {
+        Ok(v) => Some(v),
+        Err(missing) if require_all() => {
+            panic!("{test}: {missing} (GRAINFRAC_REQUIRE_ALL=1, so this fails instead of skipping)")
+        }
+        Err(missing) => {
+            eprintln!("SKIPPED {test}: {missing} (set GRAINFRAC_REQUIRE_ALL=1 to fail instead)");
+            None
+        }
+    }
+}
 
 /// A program from an environment variable, else the first of `candidates` that exists, else
 /// `name` on `PATH`.
@@ -54,8 +78,9 @@ pub struct Browser {
 
 impl Browser {
     /// Start chromedriver and a headless Chromium session with a `width` × `height` window,
-    /// from `GRAINFRAC_CHROMIUM` / `GRAINFRAC_CHROMEDRIVER`, Debian's paths or `PATH`.
-    pub async fn start(width: u32, height: u32) -> Browser {
+    /// from `GRAINFRAC_CHROMIUM` / `GRAINFRAC_CHROMEDRIVER`, Debian's paths or `PATH`; `None`
+    /// (skip the test) when either is not installed, see [`needs`].
+    pub async fn start(width: u32, height: u32) -> Option<Browser> {
         let chromium = find_program(
             "GRAINFRAC_CHROMIUM",
             &["/usr/bin/chromium", "/usr/bin/chromium-browser"],
@@ -66,7 +91,13 @@ impl Browser {
             &["/usr/bin/chromedriver"],
             "chromedriver",
         );
-        Browser::start_with(chromium, chromedriver, width, height).await
+        let found = match (&chromium, &chromedriver) {
+            (Some(_), Some(_)) => Ok(()),
+            (None, _) => Err(format!("Chromium not found: {INSTALL}")),
+            (_, None) => Err(format!("chromedriver not found: {INSTALL}")),
+        };
+        needs(found)?;
+        Some(Browser::start_with(chromium, chromedriver, width, height).await)
     }
 
     /// [`Browser::start`] with the programs given; `None` (not found) panics naming what to

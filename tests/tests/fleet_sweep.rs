@@ -113,7 +113,10 @@ async fn three_workers_complete_a_24_job_sweep_and_its_stats_match_its_results()
     // The dashboard on this real finished sweep: one mark per result, a bar of 24 succeeded,
     // and a clicked mark overlays its real curve and shows the specimen picture its worker posted.
     let wait = Duration::from_secs(30);
-    let b = Browser::start(1360, 1800).await;
+    // Without Chromium only this part is skipped (see dashboard_support), the sweep checked.
+    let Some(b) = Browser::start(1360, 1800).await else {
+        return;
+    };
     b.goto(&format!("{}/sweeps/{id}", server.url)).await;
     b.wait_for(
         "document.querySelectorAll('#scatter-card .result-mark').length === 24",

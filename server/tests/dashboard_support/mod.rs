@@ -231,6 +231,16 @@ impl Browser {
             .await;
     }
 
+    /// Resize the window to `width` × `height` (CSS pixels, the window's outer size).
+    pub async fn resize(&self, width: u32, height: u32) {
+        self.cmd(
+            "POST",
+            "/window/rect",
+            Some(json!({"width": width, "height": height})),
+        )
+        .await;
+    }
+
     /// Resize the window to the whole page height, then save a PNG screenshot at `path`.
     pub async fn screenshot(&self, path: &Path) {
         // The content's own height (the document's is at least the current window's).

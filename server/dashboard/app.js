@@ -63,11 +63,17 @@
 
   // ---------- API ----------
   class AuthNeeded extends Error {}
-  async function api(path) {
+  async function api(path, method) {
     const headers = {};
     const token = localStorage.getItem("grainfrac.token");
     if (token) headers.Authorization = "Bearer " + token;
-    const r = await fetch("/api/v1" + path, { headers, cache: "no-store" });
+    const init = { headers, cache: "no-store" };
+    if (method && method !== "GET") {
+      init.method = method;
+      headers["Content-Type"] = "application/json";
+      init.body = "{}";
+    }
+    const r = await fetch("/api/v1" + path, init);
     if (r.status === 401) throw new AuthNeeded();
     if (!r.ok) {
       let msg = r.status + " " + r.statusText;
@@ -97,9 +103,8 @@
   // ---------- formatting ----------
   const UNITS = [["_j_m2", "J/m²"], ["_kg_m3", "kg/m³"], ["_m_s", "m/s"], ["_mpa", "MPa"],
     ["_gpa", "GPa"], ["_mm", "mm"], ["_deg", "°"], ["_s", "s"]];
-  // "boundaries.interphase.tensile_strength_mpa" → "interphase tensile strength (MPa)".
-  function axisLabel(path) {
-    if (!path) return "realization";
+  // "boundaries.interphase.tensile_strength_mpa" → words "interphase tensile strength", unit "MPa".
+  function paramName(path) {
     const parts = path.split(".");
     let last = parts[parts.length - 1];
     let unit = "";
@@ -107,7 +112,30 @@
       if (last.endsWith(suffix)) { last = last.slice(0, -suffix.length); unit = u; break; }
     }
     const words = (parts.length > 1 ? parts[parts.length - 2] + " " : "") + last.replace(/_/g, " ");
+    return { words, unit };
+  }
+  // "boundaries.interphase.tensile_strength_mpa" → "interphase tensile strength (MPa)".
+  function axisLabel(path) {
+    if (!path) return "realization";
+    const { words, unit } = paramName(path);
     return unit ? `${words} (${unit})` : words;
+  }
+  // Every swept parameter of a point: "interphase tensile strength 4 MPa, interphase cohesion 15 MPa".
+  function paramText(params, axes) {
+    if (!axes.length) return "the only point";
+    return axes.map((path) => {
+      const { words, unit } = paramName(path);
+      const v = params[path];
+      const value = typeof v === "number" ? fmt(v) : String(v);
+      return `${words} ${value}${unit ? (unit === "°" ? unit : " " + unit) : ""}`;
+    }).join(", ");
+  }
+
+  // Small samples: below these counts a point's 95 % CI and Weibull modulus are drawn but
+  // marked as not meaningful (server/dashboard/README.md).
+  const MIN_N_CI = 5, MIN_N_WEIBULL = 10;
+  function nNote(n, min) {
+    return n < min ? `n = ${n}, fewer than ${min}: not meaningful` : `n = ${n}`;
   }
   function fmt(v, digits) {
     if (v == null || !isFinite(v)) return "–";
@@ -175,28 +203,38 @@
     const d = (hi - lo) * (pad || 0);
     return [lo - d, hi + d];
   }
-  // An SVG chart with linear axes, grid, tick labels and axis titles. `cats`: category labels
-  // for a categorical x axis (x values are then indices).
+  // An SVG chart with linear axes, grid, tick labels and axis titles, drawn at `o.width` user
+  // units, which callers set to the card's width in CSS pixels (chartWidth), so text keeps its
+  // size on any screen. `cats`: category labels for a categorical x axis (x values are then
+  // indices). The x scale is on the <svg> as data attributes: data-x-lo/-hi (values) map to
+  // data-px-lo/-hi (user units); each x tick carries its value in data-value.
   let clipCount = 0;
   function frame(o) {
-    const W = o.width || 600, H = o.height || 320;
+    const W = Math.round(o.width || 600), H = o.height || 320;
     const m = { l: 62, r: o.right || 16, t: o.top || 14, b: 46 };
+    const plotW = W - m.l - m.r;
     const xs = o.cats ? { lo: -0.5, hi: o.cats.length - 0.5, ticks: o.cats.map((_, i) => i) }
-      : niceTicks(o.x[0], o.x[1], 6);
-    const ys = niceTicks(o.y[0], o.y[1], 5);
-    const px = (v) => m.l + (v - xs.lo) / (xs.hi - xs.lo) * (W - m.l - m.r);
+      : niceTicks(o.x[0], o.x[1], Math.max(2, Math.min(8, Math.floor(plotW / 90))));
+    const ys = niceTicks(o.y[0], o.y[1], H < 260 ? 4 : 5);
+    const px = (v) => m.l + (v - xs.lo) / (xs.hi - xs.lo) * plotW;
     const py = (v) => H - m.b - (v - ys.lo) / (ys.hi - ys.lo) * (H - m.t - m.b);
     const svg = s("svg", { class: "chart", viewBox: `0 0 ${W} ${H}`, role: "img",
-      "aria-label": o.title || "" });
+      "aria-label": o.title || "", "data-x-lo": xs.lo, "data-x-hi": xs.hi,
+      "data-px-lo": px(xs.lo), "data-px-hi": px(xs.hi) });
     const g = s("g", { class: "tick" });
     for (const t of ys.ticks) {
       g.append(s("line", { class: "gridline", x1: m.l, x2: W - m.r, y1: py(t), y2: py(t) }));
       g.append(s("text", { x: m.l - 6, y: py(t) + 4, "text-anchor": "end" }, fmt(t)));
     }
+    // Category labels that would overlap are thinned to every k-th (the tick stays).
+    const labels = o.cats ? o.cats : xs.ticks.map((t) => fmt(t));
+    const longest = Math.max(1, ...labels.map((l) => String(l).length));
+    const every = o.cats ? Math.max(1, Math.ceil((longest * 6.6 + 10) / (plotW / Math.max(1, o.cats.length)))) : 1;
     xs.ticks.forEach((t, i) => {
-      g.append(s("line", { class: "axis", x1: px(t), x2: px(t), y1: H - m.b, y2: H - m.b + 4 }));
-      g.append(s("text", { x: px(t), y: H - m.b + 16, "text-anchor": "middle" },
-        o.cats ? o.cats[i] : fmt(t)));
+      g.append(s("line", { class: "axis xtick", "data-value": t, x1: px(t), x2: px(t), y1: H - m.b, y2: H - m.b + 4 }));
+      if (i % every === 0) {
+        g.append(s("text", { x: px(t), y: H - m.b + 16, "text-anchor": "middle" }, labels[i]));
+      }
     });
     svg.append(g);
     svg.append(s("line", { class: "axis", x1: m.l, x2: W - m.r, y1: H - m.b, y2: H - m.b }));
@@ -213,12 +251,17 @@
     svg.append(plot);
     return { svg, plot, px, py, W, H, m };
   }
+  // The width a chart in card `el` is drawn at: the card body's width in CSS pixels.
+  function chartWidth(el) {
+    const w = el.querySelector(".body").clientWidth;
+    return Math.max(300, Math.floor(w || 600));
+  }
   function card(title, id, wide) {
     return h("section", { class: "card" + (wide ? " wide" : ""), id },
       h("h2", {}, title), h("div", { class: "body" }));
   }
   function fill(cardEl, ...nodes) {
-    cardEl.querySelector(".body").replaceChildren(...nodes);
+    cardEl.querySelector(".body").replaceChildren(...nodes.filter((n) => n != null));
   }
   function emptyNote(text) { return h("div", { class: "empty" }, text); }
 
@@ -248,7 +291,8 @@
   // `cursor`: the largest result `seq` fetched so far (rows are fetched with ?since=cursor and
   // appended); `specimen`: the job whose picture the Specimen card shows.
   const view = { id: null, key: null, curves: new Map(), results: [], cursor: 0, stats: null,
-    status: null, specimen: null };
+    status: null, specimen: null, cancelAsk: false, cancelError: "", sort: { key: "job", dir: 1 },
+    tableAll: false };
 
   function sweepSkeleton(app) {
     app.replaceChildren(
@@ -262,7 +306,8 @@
         card("Young's modulus", "e-card"),
         card("Poisson's ratio", "nu-card"),
         card("Stress–strain curves", "curves-card"),
-        card("Specimen", "specimen-card")));
+        card("Specimen", "specimen-card"),
+        card("Realizations", "realizations-card", true)));
     showSpecimen(null);
     fill(document.getElementById("curves-card"), emptyNote("Click a point in the strength chart to add its stress–strain curve."));
   }
@@ -270,7 +315,7 @@
   async function sweepView(app, id) {
     if (view.id !== id) {
       Object.assign(view, { id, key: null, curves: new Map(), results: [], cursor: 0, stats: null,
-        specimen: null });
+        specimen: null, cancelAsk: false, cancelError: "", sort: { key: "job", dir: 1 }, tableAll: false });
       sweepSkeleton(app);
     }
     const st = await api(`/sweeps/${id}`);
@@ -302,7 +347,12 @@
   function renderHead(st) {
     const state = sweepState(st);
     const head = document.getElementById("sweep-head");
+    // Redrawn only when something it shows changed, so a button is not replaced under a click.
+    const sig = JSON.stringify(st) + "|" + view.cancelAsk + "|" + view.cancelError;
+    if (head.dataset.sig === sig) return;
+    head.dataset.sig = sig;
     const base = `/api/v1/sweeps/${st.id}`;
+    const open = !st.cancelled && st.counts.queued + st.counts.running > 0;
     head.replaceChildren(...[
       h("h1", {}, st.name, h("span", { class: "badge " + state, id: "sweep-state" }, STATE_TEXT[state])),
       h("div", { class: "meta" },
@@ -317,9 +367,40 @@
         h("a", { href: `${base}/results?format=csv`, download: `sweep-${st.id}-results.csv` }, "results CSV"),
         h("a", { href: `${base}/results?format=json`, download: `sweep-${st.id}-results.json` }, "results JSON"),
         h("a", { href: `${base}/stats`, download: `sweep-${st.id}-stats.json` }, "statistics JSON")),
+      open ? cancelControls(st) : null,
       st.cancelled ? h("p", { class: "note", id: "cancelled-note" },
         "This sweep was cancelled: results stored before the cancel are shown; no more will arrive.") : null,
     ].filter((n) => n != null));
+  }
+
+  // "Cancel sweep…", then a confirmation naming what happens; POST /sweeps/{id}/cancel with
+  // the submitter token when one is kept.
+  function cancelControls(st) {
+    const box = h("div", { class: "cancel", id: "cancel-box" });
+    const redraw = () => renderHead(view.status);
+    if (!view.cancelAsk) {
+      box.append(h("button", { type: "button", class: "danger", id: "cancel-sweep",
+        onclick: () => { view.cancelAsk = true; view.cancelError = ""; redraw(); } }, "Cancel sweep…"));
+    } else {
+      box.append(
+        h("span", {}, `Cancel this sweep? Its ${st.counts.queued} queued job${st.counts.queued === 1 ? " is" : "s are"} ` +
+          `cancelled now; the ${st.counts.running} running stop at their next heartbeat. Stored results stay.`),
+        h("button", { type: "button", class: "danger", id: "cancel-confirm", onclick: async () => {
+          try {
+            view.status = await api(`/sweeps/${st.id}/cancel`, "POST");
+            view.cancelAsk = false;
+            view.key = null;
+          } catch (e) {
+            if (e instanceof AuthNeeded) { askToken(); view.cancelError = "the server wants the submitter token"; }
+            else view.cancelError = e.message;
+          }
+          redraw();
+        } }, "Yes, cancel the sweep"),
+        h("button", { type: "button", id: "cancel-keep",
+          onclick: () => { view.cancelAsk = false; redraw(); } }, "Keep it running"));
+    }
+    if (view.cancelError) box.append(h("span", { class: "err", id: "cancel-error" }, "Cancel failed: " + view.cancelError));
+    return box;
   }
 
   function renderFailures(failed) {
@@ -364,13 +445,62 @@
     cracksChart(stats);
     propertyChart("e-card", results, stats, "youngs_modulus_gpa", "Young's modulus E (GPa)");
     propertyChart("nu-card", results, stats, "poisson_ratio", "Poisson's ratio ν (–)");
+    realizationsTable(results, stats);
   }
 
-  // Deterministic horizontal spread of the realizations of one point, so marks do not hide
-  // each other (a fraction of the spacing between points).
-  function jitter(r, n, width) {
-    if (n <= 1) return 0;
-    return ((r % n) / (n - 1) - 0.5) * width;
+  // One colour per point, shared by the strength chart, E, ν and the Weibull plot: the second
+  // axis's value when there is one (the Weibull plot then tells the first axis's values apart
+  // by shape), else the point's place along the first axis.
+  const SHAPES = ["circle", "square", "triangle", "diamond", "down"];
+  function pointStyle(stats) {
+    const xa = xAxis(stats), ca = colourAxis(stats);
+    const xsUnique = [...new Set(stats.points.map((p) => xa.of(p.params)))].sort((a, b) => a - b);
+    const xIndex = (params) => xsUnique.indexOf(xa.of(params));
+    return {
+      colour: (params) => (ca ? ca.colour(params) : SERIES[xIndex(params) % SERIES.length]),
+      shape: (params) => (ca ? SHAPES[xIndex(params) % SHAPES.length] : "circle"),
+    };
+  }
+  function marker(shape, x, y, r, attrs) {
+    if (shape === "circle") return s("circle", { cx: x, cy: y, r, ...attrs });
+    if (shape === "square") {
+      return s("rect", { x: x - 0.9 * r, y: y - 0.9 * r, width: 1.8 * r, height: 1.8 * r, ...attrs });
+    }
+    const pts = shape === "triangle" ? [[0, -1.25], [1.1, 0.8], [-1.1, 0.8]]
+      : shape === "down" ? [[0, 1.25], [1.1, -0.8], [-1.1, -0.8]]
+        : [[0, -1.3], [1.1, 0], [0, 1.3], [-1.1, 0]];
+    return s("polygon", { points: pts.map(([a, b]) => `${x + a * r},${y + b * r}`).join(" "), ...attrs });
+  }
+  // A legend swatch: a marker, a mean box, or a whisker (dashed when `dash`).
+  function swatch(kind, colour, dash) {
+    const svg = s("svg", { class: "swatch", width: 14, height: 14, viewBox: "0 0 14 14", "aria-hidden": "true" });
+    if (kind === "mean") {
+      svg.append(s("rect", { x: 3, y: 3, width: 8, height: 8, fill: "none", stroke: colour, "stroke-width": 2 }));
+    } else if (kind === "whisker") {
+      svg.append(s("line", { x1: 7, x2: 7, y1: 1, y2: 13, stroke: colour, "stroke-width": 1.6,
+        "stroke-dasharray": dash || null }));
+    } else {
+      svg.append(marker(kind, 7, 7, 4.5, { fill: colour }));
+    }
+    return svg;
+  }
+
+  // Horizontal offsets (job → offset) of each point's realizations, symmetric about the
+  // point's x: the k-th of its m stored realizations (by index) at (k/(m−1) − ½)·width, so the
+  // offsets of a point average 0 and a lone realization sits on x.
+  function spreadOffsets(results, width) {
+    const byPoint = new Map();
+    for (const r of results) {
+      if (!byPoint.has(r.point)) byPoint.set(r.point, []);
+      byPoint.get(r.point).push(r);
+    }
+    const off = new Map();
+    for (const rows of byPoint.values()) {
+      rows.sort((a, b) => a.realization - b.realization);
+      const m = rows.length;
+      rows.forEach((r, k) => off.set(r.job, m > 1 ? (k / (m - 1) - 0.5) * width : 0));
+    }
+    return off;
   }
   function spacing(xs) {
     const u = [...new Set(xs)].sort((a, b) => a - b);
@@ -379,73 +509,91 @@
     return isFinite(d) ? d : 1;
   }
 
+  // A point's mean ± 95 % CI at its true x (`xv`, the axis value; `x`, its user-unit place):
+  // a hollow box (the realization under it stays visible and clickable) and a whisker,
+  // dashed and labelled with n below MIN_N_CI.
+  function meanMark(f, p, desc, xv, x, colour, unit, side) {
+    const small = p.n < MIN_N_CI;
+    const g = s("g", { class: "mean" + (small ? " small-n" : ""), "data-point": p.point, "data-n": p.n });
+    const ci = desc.ci95;
+    const what = `mean ${fmt(desc.mean)}${unit}, 95 % CI ` +
+      (ci ? `${fmt(ci[0])}–${fmt(ci[1])}${unit}` : "needs n ≥ 2") + ` (${nNote(p.n, MIN_N_CI)})`;
+    if (ci) {
+      const dash = small ? "3 3" : null;
+      for (const [stroke, width] of [["#fff", 4], [colour, 1.6]]) {
+        g.append(s("line", { class: stroke === "#fff" ? "halo" : "ci" + (small ? " small-n" : ""),
+          x1: x, x2: x, y1: f.py(ci[0]), y2: f.py(ci[1]), stroke, "stroke-width": width,
+          "stroke-dasharray": dash, "stroke-opacity": small && stroke !== "#fff" ? 0.7 : null }));
+        for (const y of ci) {
+          g.append(s("line", { x1: x - 4, x2: x + 4, y1: f.py(y), y2: f.py(y), stroke, "stroke-width": width,
+            "stroke-opacity": small && stroke !== "#fff" ? 0.7 : null }));
+        }
+      }
+    }
+    g.append(s("rect", { x: x - 4, y: f.py(desc.mean) - 4, width: 8, height: 8, fill: "none",
+      stroke: "#fff", "stroke-width": 4 }));
+    g.append(s("rect", { class: "mean-mark", "data-point": p.point, "data-x-value": xv, "data-n": p.n,
+      "data-mean": desc.mean, x: x - 4, y: f.py(desc.mean) - 4, width: 8, height: 8, fill: "none",
+      stroke: colour, "stroke-width": 2 }, s("title", {}, what)));
+    if (small) {
+      g.append(s("text", { class: "n-label", x: side < 0 ? x - 7 : x + 7, y: f.py(desc.mean) + 4, "font-size": 11,
+        "text-anchor": side < 0 ? "end" : "start", fill: "#9b3441" }, `n=${p.n}`));
+    }
+    return g;
+  }
+
   function scatterChart(results, stats) {
     const el = document.getElementById("scatter-card");
     if (!results.length) {
       fill(el, emptyNote("No results yet: marks appear here as workers post realizations."));
       return;
     }
-    const xa = xAxis(stats), ca = colourAxis(stats);
+    const xa = xAxis(stats), ca = colourAxis(stats), ps = pointStyle(stats);
     // The axis spans every point of the sweep, done or not, so it stays put as results arrive.
     const xs = stats.points.map((p) => xa.of(p.params));
     const d = xa.cats ? 1 : spacing(xs);
-    const nReal = Math.max(1, ...results.map((r) => r.realization + 1));
-    const spread = 0.35 * d;
+    const off = spreadOffsets(results, 0.5 * d);
     const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
     const ys = results.map((r) => r.peak_stress_mpa)
       .concat(stats.points.flatMap((p) => p.peak_stress_mpa.ci95 || []));
-    const f = frame({ width: 1200, height: 380, x: xr, y: extent(ys, 0.08), cats: xa.cats,
-      xlabel: xa.label, ylabel: "peak stress (MPa)", title: "peak stress of every realization",
-      right: ca ? 180 : 16, top: 30 });
+    const W = chartWidth(el);
+    const f = frame({ width: W, height: W < 900 ? 320 : 380, x: xr, y: extent(ys, 0.08), cats: xa.cats,
+      xlabel: xa.label, ylabel: "peak stress (MPa)", title: "peak stress of every realization" });
     const marks = s("g", { class: "marks" });
     for (const r of results) {
-      const x = f.px(xa.of(r.params) + jitter(r.realization, nReal, spread));
+      const x = f.px(xa.of(r.params) + off.get(r.job));
       const picked = view.curves.has(r.job);
       marks.append(s("circle", { class: "result-mark" + (picked ? " picked" : ""), "data-job": r.job,
-        cx: x, cy: f.py(r.peak_stress_mpa), r: 4.2,
-        fill: ca ? ca.colour(r.params) : "#2f5d8a", "fill-opacity": 0.72,
+        "data-point": r.point, cx: x, cy: f.py(r.peak_stress_mpa), r: 4.2,
+        fill: ps.colour(r.params), "fill-opacity": 0.72,
         onclick: () => toggleCurve(r) },
       s("title", {}, `job ${r.job}, realization ${r.realization}: ${fmt(r.peak_stress_mpa)} MPa (click for its curve and specimen)`)));
     }
     marks.querySelectorAll(".result-mark").forEach(markPicked);
     f.plot.append(marks);
-    // Mean ± 95 % CI of each point, drawn beside its marks.
+    // Mean ± 95 % CI of each point, at the point's own x.
     const means = s("g", { class: "means" });
     for (const p of stats.points) {
       const ds = p.peak_stress_mpa;
       if (ds.mean == null) continue;
-      // Beside the point's marks; one column per colour group when a second axis colours.
-      const group = ca ? ca.vals.indexOf(String(p.params[ca.path])) : 0;
-      const x = f.px(xa.of(p.params) + spread / 2 + 0.1 * d + 0.07 * d * group);
-      const colour = ca ? ca.colour(p.params) : "#1f2328";
-      if (ds.ci95) {
-        means.append(s("line", { x1: x, x2: x, y1: f.py(ds.ci95[0]), y2: f.py(ds.ci95[1]),
-          stroke: colour, "stroke-width": 1.6 }));
-        for (const y of ds.ci95) {
-          means.append(s("line", { x1: x - 4, x2: x + 4, y1: f.py(y), y2: f.py(y), stroke: colour, "stroke-width": 1.6 }));
-        }
-      }
-      means.append(s("rect", { class: "mean-mark", x: x - 4, y: f.py(ds.mean) - 4, width: 8, height: 8,
-        fill: "#fff", stroke: colour, "stroke-width": 2 },
-      s("title", {}, `mean ${fmt(ds.mean)} MPa, 95 % CI ${ds.ci95 ? fmt(ds.ci95[0]) + "–" + fmt(ds.ci95[1]) : "needs n ≥ 2"} (n = ${p.n})`)));
+      const xv = xa.of(p.params);
+      // With a colour axis, the n labels of the groups alternate sides of the shared x.
+      const side = ca && ca.vals.indexOf(String(p.params[ca.path])) % 2 ? -1 : 1;
+      means.append(meanMark(f, p, ds, xv, f.px(xv), ca ? ca.colour(p.params) : "#1f2328", " MPa", side));
     }
     f.plot.append(means);
-    const legend = s("g", { class: "legend" });
-    legend.append(s("circle", { cx: f.m.l + 10, cy: 12, r: 4, fill: "#2f5d8a", "fill-opacity": 0.72 }));
-    legend.append(s("text", { x: f.m.l + 18, y: 16 }, `one realization (${results.length})`));
-    legend.append(s("rect", { x: f.m.l + 156, y: 8, width: 8, height: 8, fill: "#fff", stroke: "#1f2328", "stroke-width": 2 }));
-    legend.append(s("text", { x: f.m.l + 170, y: 16 }, "mean ± 95 % CI of the point"));
-    if (ca) {
-      legend.append(s("text", { x: f.W - 170, y: 26 }, ca.label));
-      ca.vals.forEach((v, i) => {
-        legend.append(s("circle", { cx: f.W - 164, cy: 42 + 16 * i, r: 5, fill: SERIES[i % SERIES.length] }));
-        legend.append(s("text", { x: f.W - 154, y: 46 + 16 * i }, v));
-      });
-    }
-    f.svg.append(legend);
-    fill(el, f.svg, h("p", { class: "note" },
-      "Each dot is one realization (Voronoi seed); click one to overlay its stress–strain curve " +
-      "below and show its specimen picture."));
+    const legend = h("div", { class: "chart-legend", id: "scatter-legend" },
+      h("span", { class: "key" }, swatch("circle", "#8a8f98"), ` one realization (${results.length} shown)`),
+      h("span", { class: "key" }, swatch("mean", "#1f2328"), swatch("whisker", "#1f2328"),
+        " mean ± 95 % CI of the point, at its value"),
+      h("span", { class: "key" }, swatch("whisker", "#1f2328", "3 3"),
+        ` dashed, with n: fewer than ${MIN_N_CI} realizations, CI not meaningful`),
+      ca ? h("span", { class: "key colour-key" }, h("b", { id: "colour-axis-title" }, ca.label + ":"),
+        ca.vals.map((v, i) => h("span", { class: "key" }, swatch("circle", SERIES[i % SERIES.length]), " " + v)))
+        : h("span", { class: "key muted" }, "colours: one per point, as in the Weibull plot"));
+    fill(el, legend, f.svg, h("p", { class: "note" },
+      "Each dot is one realization (Voronoi seed), spread symmetrically about its point's value; " +
+      "click one to overlay its stress–strain curve below and show its specimen picture."));
   }
 
   function histogramChart(results) {
@@ -458,7 +606,7 @@
     const w = (hi - lo) / bins;
     const counts = new Array(bins).fill(0);
     for (const x of v) counts[Math.min(bins - 1, Math.floor((x - lo) / w))]++;
-    const f = frame({ x: [lo, hi], y: [0, Math.max(...counts)], xlabel: "peak stress (MPa)",
+    const f = frame({ width: chartWidth(el), x: [lo, hi], y: [0, 1.05 * Math.max(...counts)], xlabel: "peak stress (MPa)",
       ylabel: "realizations", title: "histogram of peak stress" });
     counts.forEach((c, i) => {
       if (!c) return;
@@ -469,8 +617,11 @@
   }
 
   // Weibull probability plot: ln σ against ln(−ln(1 − F)) with median ranks F = (i − 0.3)/(n + 0.4)
-  // (Bernard's approximation), one series per point, and the server's maximum-likelihood fit as
-  // a line of slope m through ln(scale).
+  // (Bernard's approximation), one series per point in the strength chart's colour, and the
+  // server's maximum-likelihood fit as a line of slope m through ln(scale). The legend names
+  // every swept parameter of the point, m and its n; below MIN_N_WEIBULL the fit is dotted and
+  // its m marked as not meaningful.
+  const WEIBULL_SERIES = 12;
   function weibullChart(results, stats) {
     const el = document.getElementById("weibull-card");
     const byPoint = new Map();
@@ -479,35 +630,44 @@
       if (!byPoint.has(r.point)) byPoint.set(r.point, []);
       byPoint.get(r.point).push(r.peak_stress_mpa);
     }
-    const series = stats.points.filter((p) => (byPoint.get(p.point) || []).length >= 2).slice(0, SERIES.length);
+    const eligible = stats.points.filter((p) => (byPoint.get(p.point) || []).length >= 2);
+    const series = eligible.slice(0, WEIBULL_SERIES);
     if (!series.length) { fill(el, emptyNote("Needs at least two realizations of one point.")); return; }
+    const ps = pointStyle(stats);
     const pts = series.map((p) => {
       const v = byPoint.get(p.point).slice().sort((a, b) => a - b);
       const n = v.length;
       return v.map((x, i) => [Math.log(x), Math.log(-Math.log(1 - (i + 1 - 0.3) / (n + 0.4)))]);
     });
     const all = pts.flat();
-    const f = frame({ x: extent(all.map((q) => q[0]), 0.05), y: extent(all.map((q) => q[1]), 0.05),
-      xlabel: "ln(peak stress / 1 MPa)", ylabel: "ln(−ln(1 − F))", title: "Weibull plot", right: 120 });
-    const xa = xAxis(stats);
+    const f = frame({ width: chartWidth(el), x: extent(all.map((q) => q[0]), 0.05), y: extent(all.map((q) => q[1]), 0.05),
+      xlabel: "ln(peak stress / 1 MPa)", ylabel: "ln(−ln(1 − F))", title: "Weibull plot" });
+    const legend = h("ul", { class: "series-legend", id: "weibull-legend" });
     series.forEach((p, k) => {
-      const c = SERIES[k];
+      const c = ps.colour(p.params), shape = ps.shape(p.params);
       const w = p.weibull;
+      const small = p.n < MIN_N_WEIBULL;
+      const g = s("g", { class: "wseries" + (small ? " small-n" : ""), "data-point": p.point });
       if (w && w.modulus > 0 && w.scale_mpa > 0) {
         const xs = pts[k].map((q) => q[0]);
         const [a, b] = [Math.min(...xs), Math.max(...xs)];
         const y = (x) => w.modulus * (x - Math.log(w.scale_mpa));
-        f.plot.append(s("line", { x1: f.px(a), x2: f.px(b), y1: f.py(y(a)), y2: f.py(y(b)), stroke: c,
-          "stroke-width": 1.3, "stroke-dasharray": "4 3" }));
+        g.append(s("line", { class: "fit", x1: f.px(a), x2: f.px(b), y1: f.py(y(a)), y2: f.py(y(b)), stroke: c,
+          "stroke-width": 1.3, "stroke-dasharray": small ? "1.5 3" : "5 3", "stroke-opacity": small ? 0.6 : 1 }));
       }
-      for (const q of pts[k]) f.plot.append(s("circle", { cx: f.px(q[0]), cy: f.py(q[1]), r: 3, fill: c }));
-      const label = xa.path ? fmt(p.params[xa.path]) : "all";
-      f.svg.append(s("g", { class: "legend" },
-        s("circle", { cx: f.W - 110, cy: 20 + 15 * k, r: 4, fill: c }),
-        s("text", { x: f.W - 102, y: 24 + 15 * k }, `${label}${w ? ", m = " + fmt(w.modulus, 1) : ""}`)));
+      for (const q of pts[k]) g.append(marker(shape, f.px(q[0]), f.py(q[1]), 3.2, { fill: c, class: "wdot" }));
+      f.plot.append(g);
+      const fit = w ? `m = ${fmt(w.modulus, 1)} (${nNote(p.n, MIN_N_WEIBULL)})` : `no fit (n = ${p.n})`;
+      legend.append(h("li", { class: small ? "small-n" : null, "data-point": p.point, "data-colour": c, "data-n": p.n },
+        swatch(shape, c), h("span", { class: "params" }, paramText(p.params, stats.axes)), ": ",
+        h("span", { class: "fit" }, fit)));
     });
-    fill(el, f.svg, h("p", { class: "note" },
-      "Dots: median ranks per point; dashed: the server's maximum-likelihood fit (m = Weibull modulus)."));
+    if (eligible.length > series.length) {
+      legend.append(h("li", { class: "muted" }, `${eligible.length - series.length} more points not drawn`));
+    }
+    fill(el, f.svg, legend, h("p", { class: "note" },
+      "Dots: median ranks per point; dashed: the server's maximum-likelihood fit (m = Weibull modulus). " +
+      `Dotted fit and red n: fewer than ${MIN_N_WEIBULL} realizations, m is not meaningful.`));
   }
 
   function cracksChart(stats) {
@@ -519,9 +679,9 @@
     const xa = xAxis(stats), ca = colourAxis(stats);
     const cats = pts.map((p) => (xa.path ? fmt(p.params[xa.path]) : "all") +
       (ca ? " / " + p.params[ca.path] : ""));
-    const f = frame({ width: 1200, height: 330, cats, y: [0, Math.max(1, ...totals)],
+    const f = frame({ width: chartWidth(el), height: 320, cats, y: [0, 1.05 * Math.max(1, ...totals)],
       xlabel: xa.label + (ca ? " / " + ca.label : ""), ylabel: "broken joints per realization",
-      title: "crack composition", right: 190 });
+      title: "crack composition", right: 120 });
     const bw = Math.min(60, 0.7 * (f.px(1) - f.px(0)));
     pts.forEach((p, i) => {
       let acc = 0;
@@ -540,11 +700,11 @@
     });
     const legend = s("g", { class: "legend" });
     KINDS.forEach((k, a) => {
-      legend.append(s("text", { x: f.W - 178, y: 24 + 62 * a, "font-weight": 600 }, k));
+      legend.append(s("text", { x: f.W - 108, y: 24 + 62 * a, "font-weight": 600 }, k));
       MODES.forEach((m, j) => {
         const y = 32 + 62 * a + 15 * j;
-        legend.append(s("rect", { x: f.W - 178, y, width: 11, height: 11, fill: CRACK_COLOURS[k][j] }));
-        legend.append(s("text", { x: f.W - 162, y: y + 10 }, MODE_LABEL[m]));
+        legend.append(s("rect", { x: f.W - 108, y, width: 11, height: 11, fill: CRACK_COLOURS[k][j] }));
+        legend.append(s("text", { x: f.W - 92, y: y + 10 }, MODE_LABEL[m]));
       });
     });
     f.svg.append(legend);
@@ -556,19 +716,20 @@
   function propertyChart(id, results, stats, field, ylabel) {
     const el = document.getElementById(id);
     if (!results.length) { fill(el, emptyNote("No results yet.")); return; }
-    const xa = xAxis(stats), ca = colourAxis(stats);
+    const xa = xAxis(stats), ca = colourAxis(stats), ps = pointStyle(stats);
     const xs = stats.points.map((p) => xa.of(p.params));
     const d = xa.cats ? 1 : spacing(xs);
+    const off = spreadOffsets(results, 0.5 * d);
     const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
-    const ys = results.map((r) => r[field]);
-    const f = frame({ x: xr, y: extent(ys, 0.1), cats: xa.cats, xlabel: xa.label, ylabel, title: ylabel });
-    const nReal = Math.max(1, ...results.map((r) => r.realization + 1));
-    for (const r of results) {
-      f.plot.append(s("circle", { cx: f.px(xa.of(r.params) + jitter(r.realization, nReal, 0.25 * d)),
-        cy: f.py(r[field]), r: 2.8, fill: ca ? ca.colour(r.params) : "#3a7d5c", "fill-opacity": 0.55 }));
-    }
-    // Mean line across points (first axis order) with 95 % CI whiskers.
     const key = field === "poisson_ratio" ? "poisson_ratio" : "youngs_modulus_gpa";
+    const unit = field === "poisson_ratio" ? "" : " GPa";
+    const ys = results.map((r) => r[field]).concat(stats.points.flatMap((p) => p[key].ci95 || []));
+    const f = frame({ width: chartWidth(el), x: xr, y: extent(ys, 0.1), cats: xa.cats, xlabel: xa.label, ylabel, title: ylabel });
+    for (const r of results) {
+      f.plot.append(s("circle", { class: "value-mark", "data-job": r.job, cx: f.px(xa.of(r.params) + off.get(r.job)),
+        cy: f.py(r[field]), r: 2.8, fill: ps.colour(r.params), "fill-opacity": 0.55 }));
+    }
+    // Mean line across points (first axis order) with 95 % CI whiskers, at each point's x.
     const groups = ca ? ca.vals : [null];
     groups.forEach((gv, gi) => {
       const pts = stats.points.filter((p) => p[key].mean != null && (gv == null || String(p.params[ca.path]) === gv))
@@ -579,16 +740,83 @@
           points: pts.map((p) => `${f.px(xa.of(p.params))},${f.py(p[key].mean)}`).join(" ") }));
       }
       for (const p of pts) {
-        const x = f.px(xa.of(p.params));
-        if (p[key].ci95) {
-          f.plot.append(s("line", { x1: x, x2: x, y1: f.py(p[key].ci95[0]), y2: f.py(p[key].ci95[1]),
-            stroke: colour, "stroke-width": 1.4 }));
-        }
-        f.plot.append(s("circle", { cx: x, cy: f.py(p[key].mean), r: 4, fill: "#fff", stroke: colour,
-          "stroke-width": 2 }, s("title", {}, `mean ${fmt(p[key].mean)}`)));
+        const xv = xa.of(p.params);
+        f.plot.append(meanMark(f, p, p[key], xv, f.px(xv), colour, unit, gi % 2 ? -1 : 1));
       }
     });
-    fill(el, f.svg, h("p", { class: "note" }, "Small dots: realizations; circles and line: mean ± 95 % CI per point."));
+    fill(el, f.svg, h("p", { class: "note" }, "Small dots: realizations; boxes and line: mean ± 95 % CI per point " +
+      `(dashed, with n: fewer than ${MIN_N_CI}, not meaningful).`));
+  }
+
+  // ---------- realizations table ----------
+  // Every stored realization, sortable by any column (click a heading; again to reverse).
+  // Energy balance: |external − Σ others| / max(…) of the run's summary, as `energy_balance_error`
+  // of a results row when the server sends it.
+  const TABLE_ROWS = 200;
+  function tableColumns(stats) {
+    const num = (v) => fmt(v);
+    return [
+      { key: "job", label: "job", get: (r) => r.job },
+      { key: "point", label: "point", get: (r) => r.point },
+      ...stats.axes.map((path) => ({ key: "param:" + path, label: axisLabel(path), get: (r) => r.params[path] })),
+      { key: "realization", label: "realiz.", get: (r) => r.realization },
+      { key: "peak", label: "peak (MPa)", get: (r) => r.peak_stress_mpa },
+      { key: "e", label: "E (GPa)", get: (r) => r.youngs_modulus_gpa },
+      { key: "nu", label: "ν", get: (r) => r.poisson_ratio, show: (v) => fmt(v, 3) },
+      { key: "strain", label: "strain at peak (%)", get: (r) => 100 * r.strain_at_peak, show: (v) => fmt(v, 3) },
+      { key: "ci", label: "CI (MPa)", get: (r) => r.crack_initiation_mpa },
+      { key: "cd", label: "CD (MPa)", get: (r) => r.crack_damage_mpa },
+      { key: "cracks", label: "cracks", get: (r) => r.cracks.total },
+      { key: "stop", label: "stop reason", text: true, get: (r) => r.stopped_because },
+      { key: "energy", label: "energy balance (%)",
+        get: (r) => (typeof r.energy_balance_error === "number" ? 100 * r.energy_balance_error : null),
+        show: (v) => fmt(v, 2) },
+      { key: "wall", label: "wall (s)", get: (r) => r.wall_s, show: (v) => fmt(v, 1) },
+      { key: "worker", label: "worker", text: true, get: (r) => r.worker },
+    ].map((c) => ({ show: num, ...c }));
+  }
+  // Ascending, missing values last whichever the direction.
+  function compareValues(a, b, dir) {
+    const none = (v) => v == null || (typeof v === "number" && !isFinite(v));
+    if (none(a) || none(b)) return none(a) === none(b) ? 0 : none(a) ? 1 : -1;
+    if (typeof a === "number" && typeof b === "number") return dir * (a - b);
+    return dir * String(a).localeCompare(String(b));
+  }
+  function realizationsTable(results, stats) {
+    const el = document.getElementById("realizations-card");
+    if (!results.length) { fill(el, emptyNote("No results yet.")); return; }
+    const cols = tableColumns(stats);
+    const col = cols.find((c) => c.key === view.sort.key) || cols[0];
+    const dir = view.sort.dir;
+    const rows = results.slice().sort((a, b) => compareValues(col.get(a), col.get(b), dir) || a.job - b.job);
+    const shown = view.tableAll ? rows : rows.slice(0, TABLE_ROWS);
+    const thead = h("thead", {}, h("tr", {}, cols.map((c) => {
+      const sorted = c.key === col.key;
+      return h("th", { class: c.text ? null : "num", "data-key": c.key,
+        "aria-sort": sorted ? (dir > 0 ? "ascending" : "descending") : "none" },
+      h("button", { type: "button", class: "sort", title: "sort by " + c.label, onclick: () => {
+        view.sort = { key: c.key, dir: sorted ? -dir : 1 };
+        realizationsTable(view.results, view.stats);
+      } }, c.label, sorted ? (dir > 0 ? " ▲" : " ▼") : ""));
+    })));
+    const tbody = h("tbody", {}, shown.map((r) => h("tr", { "data-job": r.job,
+      class: view.curves.has(r.job) ? "picked" : null }, cols.map((c) => {
+      const v = c.get(r);
+      const text = v == null ? "–" : typeof v === "number" ? c.show(v) : String(v);
+      return h("td", { class: c.text ? null : "num", "data-key": c.key,
+        "data-value": typeof v === "number" ? v : v == null ? null : String(v) },
+      c.key === "job" ? h("button", { type: "button", class: "link", title: "show its curve and specimen",
+        onclick: () => toggleCurve(r) }, text) : text);
+    }))));
+    const noEnergy = results.every((r) => typeof r.energy_balance_error !== "number");
+    fill(el,
+      h("div", { class: "table-wrap" }, h("table", { class: "realizations", id: "realizations" }, thead, tbody)),
+      rows.length > shown.length ? h("button", { type: "button", id: "table-all",
+        onclick: () => { view.tableAll = true; realizationsTable(view.results, view.stats); } },
+      `Show all ${rows.length} rows (${shown.length} shown)`) : null,
+      h("p", { class: "note" }, "Click a heading to sort (again to reverse); a job number shows its curve and specimen. " +
+        "Strain in % as in cracks.svg. CI and CD: crack initiation and damage stresses." +
+        (noEnergy ? " Energy balance: this server's results rows do not carry it yet." : "")));
   }
 
   // ---------- specimen picture ----------
@@ -674,6 +902,8 @@
       }
     }
     document.querySelectorAll("#scatter-card .result-mark").forEach(markPicked);
+    document.querySelectorAll("#realizations tbody tr").forEach((tr) =>
+      tr.classList.toggle("picked", view.curves.has(+tr.dataset.job)));
     curvesChart();
   }
 
@@ -684,27 +914,68 @@
     if (c) m.setAttribute("stroke", c.colour); else m.removeAttribute("stroke");
   }
 
+  // Where a curve's peak, CI and CD fall, as cracks.svg marks them: the peak is the curve's
+  // highest sample; CI and CD where the rising curve first reaches them. The summary measures
+  // them on the same stress as its peak (the deviator in biaxial: σ₁ less the confinement), so
+  // they are placed at the curve's offset from that peak.
+  function curveMarks(row, pts) {
+    if (!pts.length) return null;
+    let pk = 0;
+    pts.forEach(([, y], i) => { if (y > pts[pk][1]) pk = i; });
+    let offset = pts[pk][1] - row.peak_stress_mpa;
+    if (!isFinite(offset)) offset = 0;
+    const reach = (v) => {
+      if (v == null || !isFinite(v)) return null;
+      for (let i = 0; i <= pk; i++) if (pts[i][1] >= v + offset) return i;
+      return null;
+    };
+    return { peak: pk, ci: reach(row.crack_initiation_mpa), cd: reach(row.crack_damage_mpa) };
+  }
+
   function curvesChart() {
     const el = document.getElementById("curves-card");
     const list = [...view.curves.entries()];
     if (!list.length) { fill(el, emptyNote("Click a point in the strength chart to add its stress–strain curve.")); return; }
     const ok = list.filter(([, c]) => c.data && c.data.axial_strain && c.data.axial_stress_mpa);
     const xs = ok.flatMap(([, c]) => c.data.axial_strain), ys = ok.flatMap(([, c]) => c.data.axial_stress_mpa);
-    const f = frame({ x: extent(xs.map((x) => x * 1000)), y: extent(ys.concat([0])),
-      xlabel: "axial strain (‰)", ylabel: "axial stress (MPa)", title: "stress–strain curves" });
+    // Strain in %, the unit of cracks.svg.
+    const f = frame({ width: chartWidth(el), x: extent(xs.map((x) => x * 100)), y: extent(ys.concat([0])),
+      xlabel: "axial strain (%)", ylabel: "axial stress (MPa)", title: "stress–strain curves" });
     for (const [job, c] of ok) {
+      const r = c.row;
       const pts = c.data.axial_strain.map((x, i) => [x, c.data.axial_stress_mpa[i]])
-        .filter(([x, y]) => x != null && y != null);
+        .filter(([x, y]) => x != null && y != null && isFinite(x) && isFinite(y));
       f.plot.append(s("polyline", { class: "curve", "data-job": job, fill: "none", stroke: c.colour,
-        "stroke-width": 1.8, points: pts.map(([x, y]) => `${f.px(x * 1000)},${f.py(y)}`).join(" ") }));
+        "stroke-width": 1.8, points: pts.map(([x, y]) => `${f.px(x * 100)},${f.py(y)}`).join(" ") }));
+      const mk = curveMarks(r, pts);
+      if (!mk) continue;
+      for (const [name, i, v, dash] of [["ci", mk.ci, r.crack_initiation_mpa, "6 3"], ["cd", mk.cd, r.crack_damage_mpa, "2 2"]]) {
+        if (i == null) continue;
+        const x = f.px(100 * pts[i][0]);
+        f.plot.append(s("line", { class: name + "-mark", "data-job": job, "data-strain-pct": 100 * pts[i][0],
+          "data-stress": v, x1: x, x2: x, y1: f.m.t, y2: f.H - f.m.b, stroke: c.colour, "stroke-width": 1.2,
+          "stroke-dasharray": dash },
+        s("title", {}, `job ${job}: ${name.toUpperCase()} ${fmt(v)} MPa, first reached at ${fmt(100 * pts[i][0], 3)} % strain`)));
+      }
+      const [px, py] = pts[mk.peak];
+      f.plot.append(s("circle", { class: "peak-mark", "data-job": job, "data-strain-pct": 100 * px,
+        "data-stress": py, cx: f.px(100 * px), cy: f.py(py), r: 4.5, fill: c.colour, stroke: "#fff", "stroke-width": 1.5 },
+      s("title", {}, `job ${job}: peak ${fmt(r.peak_stress_mpa)} MPa at ${fmt(100 * px, 3)} % strain`)));
     }
     const xa = view.stats ? xAxis(view.stats) : null;
-    const chips = h("div", { class: "curve-list" }, list.map(([job, c]) => h("button", {
-      style: `border-color:${c.colour};color:${c.colour}`, title: "remove",
-      onclick: () => toggleCurve(c.row) },
-    `job ${job}` + (xa && xa.path ? ` (${fmt(c.row.params[xa.path])})` : "") +
-      ` r${c.row.realization}` + (c.error ? " – " + c.error : c.data ? "" : " – loading") + " ×")));
-    fill(el, f.svg, chips);
+    const chips = h("div", { class: "curve-list" }, list.map(([job, c]) => {
+      const r = c.row;
+      const marks = `peak ${fmt(r.peak_stress_mpa)} · CI ${fmt(r.crack_initiation_mpa)} · CD ${fmt(r.crack_damage_mpa)} MPa`;
+      return h("button", { style: `border-color:${c.colour};color:${c.colour}`, title: "remove", "data-job": job,
+        onclick: () => toggleCurve(r) },
+      `job ${job}` + (xa && xa.path ? ` (${fmt(r.params[xa.path])})` : "") + ` r${r.realization} · ` +
+        (c.error ? c.error : c.data ? marks : "loading") + " ×");
+    }));
+    const key = h("div", { class: "chart-legend" },
+      h("span", { class: "key" }, swatch("circle", "#1f2328"), " peak"),
+      h("span", { class: "key" }, swatch("whisker", "#1f2328", "6 3"), " CI: crack initiation"),
+      h("span", { class: "key" }, swatch("whisker", "#1f2328", "2 2"), " CD: crack damage"));
+    fill(el, f.svg, key, chips);
   }
 
   // ---------- router and polling ----------
@@ -729,5 +1000,17 @@
   async function loop() {
     if (await tick()) setTimeout(loop, POLL_MS);
   }
+  // Charts are drawn at their card's width: redraw them when the window's width changes.
+  let drawnWidth = window.innerWidth, resizeTimer = null;
+  window.addEventListener("resize", () => {
+    if (window.innerWidth === drawnWidth) return;
+    drawnWidth = window.innerWidth;
+    clearTimeout(resizeTimer);
+    resizeTimer = setTimeout(() => {
+      if (!view.stats || !document.getElementById("scatter-card")) return;
+      renderCharts();
+      curvesChart();
+    }, 100);
+  });
   loop();
 })();

@@ -9,6 +9,7 @@
 mod common;
 mod dashboard_support;
 
+use std::collections::HashMap;
 use std::time::Duration;
 
 use common::{TestServer, granite, summary};
@@ -113,6 +114,13 @@ async fn post_synthetic(s: &TestServer, lease: &Value) -> f64 {
     .with_total();
     // A linear rise to the peak, then softening to 70 % of it.
     let strain_at_peak = peak / (e_gpa * 1000.0);
+    // The summary's peak, CI and CD on that curve: the peak is its highest sample (i = 48).
+    sm.strain_at_peak = strain_at_peak * 1.25 * 48.0 / 60.0;
+    sm.crack_initiation_mpa = Some(0.45 * peak);
+    sm.crack_damage_mpa = Some(0.8 * peak);
+    if job % 4 == 1 {
+        sm.stopped_because = "max_axial_strain".into();
+    }
     let mut curve =
         String::from("time_s,axial_strain,lateral_strain,axial_stress_mpa,broken_total\n");
     for i in 0..=60 {
@@ -573,6 +581,33 @@ async fn sweep_list_and_empty_failed_cancelled_and_two_axis_sweeps() {
             .await,
         6
     );
+    // The colour axis's title is whole, inside its card.
+    let title = b
+        .eval("(() => { const t = document.getElementById('colour-axis-title'), c = document.getElementById('scatter-card');
+                 const r = t.getBoundingClientRect(), k = c.getBoundingClientRect();
+                 return {text: t.textContent, inside: r.left >= k.left && r.right <= k.right && r.width > 0,
+                         whole: t.scrollWidth <= Math.ceil(r.width) + 1}; })()")
+        .await;
+    assert_eq!(
+        title,
+        json!({"text": "interphase cohesion (MPa):", "inside": true, "whole": true})
+    );
+    // The Weibull legend names both swept parameters of each point, in its marks' colour.
+    let legend = b
+        .eval("[...document.querySelectorAll('#weibull-legend li[data-point]')].map(li => [li.textContent, li.dataset.colour, document.querySelector(`#scatter-card .result-mark[data-point='${li.dataset.point}']`).getAttribute('fill')])")
+        .await;
+    let legend = legend.as_array().unwrap();
+    assert_eq!(legend.len(), 6);
+    for li in legend {
+        let text = li[0].as_str().unwrap();
+        assert!(
+            text.starts_with("interphase tensile strength ")
+                && text.contains(" MPa, interphase cohesion ")
+                && text.contains("(n = 4, fewer than 10: not meaningful)"),
+            "{text}"
+        );
+        assert_eq!(li[1], li[2], "{text}");
+    }
     b.screenshot(&screenshot_dir().join("sweep-two-axes.png"))
         .await;
 
@@ -794,6 +829,415 @@ async fn with_a_submitter_token_the_page_asks_for_it_once() {
         "the picture behind the token",
     )
     .await;
+    // The cancel button sends the token too.
+    b.click("#cancel-sweep").await;
+    b.wait_for(
+        "!!document.getElementById('cancel-confirm')",
+        WAIT,
+        "the confirmation",
+    )
+    .await;
+    b.click("#cancel-confirm").await;
+    b.wait_for(
+        "document.getElementById('sweep-state').textContent === 'cancelled'",
+        WAIT,
+        "the sweep behind the token cancelled",
+    )
+    .await;
+    let st: Value = s
+        .http
+        .get(s.url(&format!("/api/v1/sweeps/{id}")))
+        .bearer_auth("s3cret")
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(st["cancelled"], true);
+    assert_eq!(st["counts"]["cancelled"], 1);
+    assert_no_page_errors(&b).await;
+    drop(b);
+    s.stop().await;
+}
+
+/// Where the strength chart draws each point's mean: per mean box, the point, its
+/// `data-x-value`, the box's centre in screen pixels, the pixel x the axis ticks give that
+/// value (linear between the first and last tick, from their drawn positions), and the mean
+/// screen x and count of that point's realization dots.
+async fn mean_positions(b: &Browser) -> Vec<Value> {
+    let v = b
+        .eval(
+            "(() => {
+               const svg = document.querySelector('#scatter-card svg.chart');
+               const mid = (e) => { const r = e.getBoundingClientRect(); return r.left + r.width / 2; };
+               const ticks = [...svg.querySelectorAll('line.xtick')].map(l => [+l.dataset.value, mid(l)]);
+               const [t0, t1] = [ticks[0], ticks[ticks.length - 1]];
+               const px = (v) => t0[1] + (v - t0[0]) / (t1[0] - t0[0]) * (t1[1] - t0[1]);
+               return [...svg.querySelectorAll('.mean-mark')].map(m => {
+                 const dots = [...svg.querySelectorAll(`.result-mark[data-point='${m.dataset.point}']`)].map(mid);
+                 return { point: +m.dataset.point, x_value: +m.dataset.xValue, at: mid(m),
+                          expected: px(+m.dataset.xValue), ticks: ticks.length, tick_span: t1[1] - t0[1],
+                          dots_mean: dots.reduce((a, b) => a + b, 0) / dots.length, dots: dots.length };
+               });
+             })()",
+        )
+        .await;
+    v.as_array().unwrap().clone()
+}
+
+/// Every mean box sits at its point's tensile strength on the axis, within half a pixel, with
+/// its realizations spread symmetrically about it.
+fn assert_means_at_their_values(
+    positions: &[Value],
+    strength_of: &HashMap<i64, f64>,
+    dots_of: &HashMap<i64, u64>,
+) {
+    assert_eq!(positions.len(), strength_of.len(), "one mean per point");
+    for p in positions {
+        let point = p["point"].as_i64().unwrap();
+        assert!(
+            p["ticks"].as_u64().unwrap() >= 2 && p["tick_span"].as_f64().unwrap() > 100.0,
+            "{p}"
+        );
+        assert_eq!(p["x_value"].as_f64().unwrap(), strength_of[&point], "{p}");
+        let (at, want) = (p["at"].as_f64().unwrap(), p["expected"].as_f64().unwrap());
+        assert!(
+            (at - want).abs() < 0.5,
+            "point {point}: mean at {at} px, its value is at {want} px"
+        );
+        assert_eq!(p["dots"].as_u64().unwrap(), dots_of[&point], "{p}");
+        let dots = p["dots_mean"].as_f64().unwrap();
+        assert!(
+            (dots - at).abs() < 0.5,
+            "point {point}: realizations centred at {dots} px, mean at {at} px"
+        );
+    }
+}
+
+#[tokio::test]
+async fn means_sit_at_their_values_small_samples_are_flagged_and_the_sweep_can_be_cancelled() {
+    let s = TestServer::start(|_| {}).await;
+    let strengths = [4.0, 6.0, 8.0, 10.0, 12.0];
+    let id = s
+        .submit(&body(
+            "synthetic: positions and small samples (test data)",
+            &strengths,
+            None,
+            12,
+        ))
+        .await["id"]
+        .as_i64()
+        .unwrap();
+    // 4–8 MPa get all 12 realizations; 10 MPa seven (a CI, but too few for Weibull); 12 MPa
+    // three (too few for either). The other 14 jobs stay running.
+    let leases = claim_n(&s, 60).await;
+    assert_eq!(leases.len(), 60);
+    let mut posted = 0;
+    for lease in &leases {
+        let strength = lease["scene"]["boundaries"]["interphase"]["tensile_strength_mpa"]
+            .as_f64()
+            .unwrap();
+        let r = lease["scene"]["realization"].as_u64().unwrap();
+        let keep = if strength == 12.0 {
+            r < 3
+        } else if strength == 10.0 {
+            r < 7
+        } else {
+            true
+        };
+        if keep {
+            post_synthetic(&s, lease).await;
+            posted += 1;
+        }
+    }
+    assert_eq!(posted, 46);
+    let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
+    let path = "boundaries.interphase.tensile_strength_mpa";
+    let mut strength_of = HashMap::new();
+    let mut n_of = HashMap::new();
+    for p in stats["points"].as_array().unwrap() {
+        let point = p["point"].as_i64().unwrap();
+        strength_of.insert(point, p["params"][path].as_f64().unwrap());
+        n_of.insert(point, p["n"].as_u64().unwrap());
+    }
+    let point_at = |v: f64| *strength_of.iter().find(|(_, s)| **s == v).unwrap().0;
+    assert_eq!(n_of[&point_at(12.0)], 3);
+    assert_eq!(n_of[&point_at(10.0)], 7);
+    let rows = s.get_json(&format!("/sweeps/{id}/results")).await;
+    let rows = rows.as_array().unwrap();
+
+    let b = Browser::start(800, 1000).await;
+    b.goto(&s.url(&format!("/sweeps/{id}"))).await;
+    b.wait_for(
+        "document.querySelectorAll('#scatter-card .result-mark').length === 46",
+        WAIT,
+        "46 marks",
+    )
+    .await;
+    assert_means_at_their_values(&mean_positions(&b).await, &strength_of, &n_of);
+    // Drawn at the card's width: the 800 px page is not a shrunken desktop chart.
+    let drawn = b
+        .eval("document.querySelector('#scatter-card svg.chart').viewBox.baseVal.width / document.querySelector('#scatter-card svg.chart').getBoundingClientRect().width")
+        .await;
+    assert!(
+        (drawn.as_f64().unwrap() - 1.0).abs() < 0.02,
+        "scale {drawn}"
+    );
+
+    // Small samples: the 12 MPa point's CI is dashed and labelled with its n; the others are not.
+    let small = b
+        .eval("[...document.querySelectorAll('#scatter-card .mean.small-n')].map(g => +g.dataset.point)")
+        .await;
+    assert_eq!(small, json!([point_at(12.0)]));
+    let p12 = point_at(12.0);
+    assert_eq!(
+        b.exec(
+            "return document.querySelector(`#scatter-card .mean[data-point='${arguments[0]}'] .n-label`).textContent;",
+            json!([p12])
+        )
+        .await,
+        "n=3"
+    );
+    assert!(
+        b.exec(
+            "return !!document.querySelector(`#scatter-card .mean[data-point='${arguments[0]}'] line.ci.small-n[stroke-dasharray]`);",
+            json!([p12])
+        )
+        .await
+            == true
+    );
+    let titles = b
+        .eval("Object.fromEntries([...document.querySelectorAll('#scatter-card .mean-mark')].map(m => [m.dataset.point, m.querySelector('title').textContent]))")
+        .await;
+    for (point, n) in &n_of {
+        let title = titles[point.to_string()].as_str().unwrap();
+        if *n < 5 {
+            assert!(
+                title.contains(&format!("(n = {n}, fewer than 5: not meaningful)")),
+                "{title}"
+            );
+        } else {
+            assert!(
+                title.contains(&format!("(n = {n})")) && title.contains("95 % CI "),
+                "{title}"
+            );
+        }
+    }
+    // The Weibull legend: each point's parameter, its m with n, in the strength chart's colour;
+    // below 10 realizations marked as not meaningful.
+    let legend = b
+        .eval("[...document.querySelectorAll('#weibull-legend li[data-point]')].map(li => ({point: +li.dataset.point, colour: li.dataset.colour, small: li.classList.contains('small-n'), text: li.textContent, mark: document.querySelector(`#scatter-card .result-mark[data-point='${li.dataset.point}']`).getAttribute('fill')}))")
+        .await;
+    let legend = legend.as_array().unwrap();
+    assert_eq!(legend.len(), 5);
+    for li in legend {
+        let point = li["point"].as_i64().unwrap();
+        let (n, text) = (n_of[&point], li["text"].as_str().unwrap());
+        assert!(
+            text.starts_with(&format!(
+                "interphase tensile strength {} MPa: ",
+                strength_of[&point]
+            )),
+            "{text}"
+        );
+        assert_eq!(li["colour"], li["mark"], "{text}");
+        assert_eq!(li["small"], n < 10, "{text}");
+        if n < 10 {
+            assert!(
+                text.contains(&format!("n = {n}, fewer than 10: not meaningful")),
+                "{text}"
+            );
+        } else {
+            assert!(
+                text.contains("m = ") && text.ends_with(&format!("(n = {n})")),
+                "{text}"
+            );
+        }
+    }
+    assert_eq!(
+        legend
+            .iter()
+            .map(|li| li["colour"].as_str().unwrap())
+            .collect::<std::collections::HashSet<_>>()
+            .len(),
+        5,
+        "one colour per point"
+    );
+
+    // The realizations table: one row per result, sortable, with the stop reason.
+    assert_eq!(
+        b.eval("document.querySelectorAll('#realizations tbody tr').length")
+            .await,
+        46
+    );
+    let column = |key: &str| {
+        format!(
+            "[...document.querySelectorAll('#realizations tbody td[data-key=\"{key}\"]')].map(td => td.dataset.value)"
+        )
+    };
+    let mut peaks: Vec<f64> = rows
+        .iter()
+        .map(|r| r["peak_stress_mpa"].as_f64().unwrap())
+        .collect();
+    peaks.sort_by(f64::total_cmp);
+    b.click("#realizations th[data-key='peak'] button").await;
+    b.wait_for(
+        "document.querySelector('#realizations th[data-key=\"peak\"]').getAttribute('aria-sort') === 'ascending'",
+        WAIT,
+        "sorted by peak",
+    )
+    .await;
+    let got: Vec<f64> = b
+        .eval(&column("peak"))
+        .await
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(got, peaks, "ascending peaks");
+    b.click("#realizations th[data-key='peak'] button").await;
+    b.wait_for(
+        "document.querySelector('#realizations th[data-key=\"peak\"]').getAttribute('aria-sort') === 'descending'",
+        WAIT,
+        "sorted by peak, descending",
+    )
+    .await;
+    let got: Vec<f64> = b
+        .eval(&column("peak"))
+        .await
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().parse().unwrap())
+        .collect();
+    peaks.reverse();
+    assert_eq!(got, peaks, "descending peaks");
+    b.click("#realizations th[data-key='stop'] button").await;
+    let stops: Vec<String> = b
+        .eval(&column("stop"))
+        .await
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    let mut want: Vec<String> = rows
+        .iter()
+        .map(|r| r["stopped_because"].as_str().unwrap().to_string())
+        .collect();
+    want.sort();
+    assert_eq!(stops, want);
+    assert!(stops.first() != stops.last(), "both stop reasons appear");
+    assert!(
+        b.eval("!!document.querySelector('#realizations th[data-key=\"energy\"]')")
+            .await
+            == true,
+        "the energy balance column"
+    );
+
+    // A clicked curve marks its peak, CI and CD, on a strain axis in % like cracks.svg.
+    let row = &rows[0];
+    let job = row["job"].as_i64().unwrap();
+    b.click(&format!("#scatter-card .result-mark[data-job='{job}']"))
+        .await;
+    b.wait_for(
+        "!!document.querySelector('#curves-card .peak-mark')",
+        WAIT,
+        "the peak mark",
+    )
+    .await;
+    assert_eq!(
+        b.eval("document.querySelector('#curves-card .xlabel').textContent")
+            .await,
+        "axial strain (%)"
+    );
+    let marks = b
+        .eval("Object.fromEntries(['peak', 'ci', 'cd'].map(k => { const e = document.querySelector(`#curves-card .${k}-mark`); return [k, e && {job: +e.dataset.job, strain_pct: +e.dataset.strainPct, stress: +e.dataset.stress, x: +(e.getAttribute('cx') || e.getAttribute('x1'))}]; }))")
+        .await;
+    let close = |a: &Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-6 * b.abs();
+    assert_eq!(marks["peak"]["job"], job);
+    assert!(
+        close(
+            &marks["peak"]["strain_pct"],
+            100.0 * row["strain_at_peak"].as_f64().unwrap()
+        ),
+        "{marks}"
+    );
+    assert!(
+        close(
+            &marks["peak"]["stress"],
+            row["peak_stress_mpa"].as_f64().unwrap()
+        ),
+        "{marks}"
+    );
+    assert!(
+        close(
+            &marks["ci"]["stress"],
+            row["crack_initiation_mpa"].as_f64().unwrap()
+        ),
+        "{marks}"
+    );
+    assert!(
+        close(
+            &marks["cd"]["stress"],
+            row["crack_damage_mpa"].as_f64().unwrap()
+        ),
+        "{marks}"
+    );
+    let x = |k: &str| marks[k]["x"].as_f64().unwrap();
+    assert!(
+        x("ci") < x("cd") && x("cd") < x("peak"),
+        "CI, CD, peak in loading order: {marks}"
+    );
+    assert!(
+        b.exec("return document.querySelector(`#realizations tr[data-job='${arguments[0]}']`).classList.contains('picked');", json!([job]))
+            .await
+            == true
+    );
+    b.screenshot(&screenshot_dir().join("sweep-800px.png"))
+        .await;
+
+    // At a desktop width the charts are redrawn to it, and the means still sit at their values.
+    b.resize(1360, 1000).await;
+    b.wait_for(
+        "document.querySelector('#scatter-card svg.chart').viewBox.baseVal.width > 1200",
+        WAIT,
+        "the charts redrawn at 1360 px",
+    )
+    .await;
+    assert_means_at_their_values(&mean_positions(&b).await, &strength_of, &n_of);
+    b.screenshot(&screenshot_dir().join("sweep-1360px.png"))
+        .await;
+
+    // Cancel, as the submitter: asked once more, then the sweep is cancelled.
+    b.click("#cancel-sweep").await;
+    b.wait_for(
+        "!!document.getElementById('cancel-confirm')",
+        WAIT,
+        "the confirmation",
+    )
+    .await;
+    assert_eq!(
+        s.get_json(&format!("/sweeps/{id}")).await["cancelled"],
+        false
+    );
+    b.click("#cancel-confirm").await;
+    b.wait_for(
+        "document.getElementById('sweep-state').textContent === 'cancelled'",
+        WAIT,
+        "the cancelled badge",
+    )
+    .await;
+    assert_eq!(
+        s.get_json(&format!("/sweeps/{id}")).await["cancelled"],
+        true
+    );
+    assert_eq!(
+        b.eval("document.getElementById('cancel-sweep')").await,
+        Value::Null
+    );
     assert_no_page_errors(&b).await;
     drop(b);
     s.stop().await;

@@ -347,12 +347,19 @@
   function renderHead(st) {
     const state = sweepState(st);
     const head = document.getElementById("sweep-head");
-    // Redrawn only when something it shows changed, so a button is not replaced under a click.
-    const sig = JSON.stringify(st) + "|" + view.cancelAsk + "|" + view.cancelError;
-    if (head.dataset.sig === sig) return;
-    head.dataset.sig = sig;
     const base = `/api/v1/sweeps/${st.id}`;
     const open = !st.cancelled && st.counts.queued + st.counts.running > 0;
+    // The cancel controls are redrawn only when their own state changes (not with every ETA),
+    // so a button is never replaced under a click.
+    const cancelSig = [open, view.cancelAsk, view.cancelError].join("|");
+    let cancel = document.getElementById("cancel-box");
+    if (!cancel || cancel.dataset.sig !== cancelSig) {
+      cancel = open ? cancelControls(st) : h("div", { id: "cancel-box", hidden: true });
+      cancel.dataset.sig = cancelSig;
+    }
+    const sig = JSON.stringify(st);
+    if (head.dataset.sig === sig && cancel.isConnected) return;
+    head.dataset.sig = sig;
     head.replaceChildren(...[
       h("h1", {}, st.name, h("span", { class: "badge " + state, id: "sweep-state" }, STATE_TEXT[state])),
       h("div", { class: "meta" },
@@ -367,7 +374,7 @@
         h("a", { href: `${base}/results?format=csv`, download: `sweep-${st.id}-results.csv` }, "results CSV"),
         h("a", { href: `${base}/results?format=json`, download: `sweep-${st.id}-results.json` }, "results JSON"),
         h("a", { href: `${base}/stats`, download: `sweep-${st.id}-stats.json` }, "statistics JSON")),
-      open ? cancelControls(st) : null,
+      cancel,
       st.cancelled ? h("p", { class: "note", id: "cancelled-note" },
         "This sweep was cancelled: results stored before the cancel are shown; no more will arrive.") : null,
     ].filter((n) => n != null));
@@ -383,8 +390,8 @@
         onclick: () => { view.cancelAsk = true; view.cancelError = ""; redraw(); } }, "Cancel sweep…"));
     } else {
       box.append(
-        h("span", {}, `Cancel this sweep? Its ${st.counts.queued} queued job${st.counts.queued === 1 ? " is" : "s are"} ` +
-          `cancelled now; the ${st.counts.running} running stop at their next heartbeat. Stored results stay.`),
+        h("span", {}, "Cancel this sweep? Its queued jobs are cancelled now, running ones stop at " +
+          "their next heartbeat; stored results stay."),
         h("button", { type: "button", class: "danger", id: "cancel-confirm", onclick: async () => {
           try {
             view.status = await api(`/sweeps/${st.id}/cancel`, "POST");

@@ -2,7 +2,7 @@
 //! workers (`/api/v1`).
 //!
 //! Serde only: the worker depends on these without pulling in axum or sqlx, and the physics
-//! crate does not carry them. Field names are the JSON names of SPEC.md "REST API"; times are
+//! crate does not carry them. Field names are the JSON names of docs/design.md §7; times are
 //! RFC 3339 UTC strings, durations carry `_s`. The `openapi` feature derives their
 //! `utoipa::ToSchema` for the server's document.
 

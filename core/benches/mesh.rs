@@ -3,7 +3,7 @@
 //! triangles per grain, on one core. Prints a table: median wall time, triangles/s, peak
 //! memory (VmHWM of a child process that runs the case once), the min-angle distribution, the
 //! share of each stage, and what regularization buys (smallest edge and altitude, stable time
-//! step Δt_crit ≈ 0.66·h_min·√(ρ/p), p = penalty_factor·E_max, PHYSICS.md §6).
+//! step Δt_crit ≈ 0.66·h_min·√(ρ/p), p = penalty_factor·E_max, docs/physics.md §6).
 //!
 //! Run: `cargo bench -p grainfrac-core --bench mesh` (release profile).
 

@@ -1,4 +1,4 @@
-//! The scene: the complete, versioned input of one realization (SPEC.md "Scene").
+//! The scene: the complete, versioned input of one realization (docs/design.md §4).
 //!
 //! Field names carry their units at this edge (`_mm`, `_mpa`, `_gpa`, ...); the solver converts
 //! to SI once, through the `*_si` helpers. Every optional section has a documented default that is
@@ -33,7 +33,7 @@ impl SceneError {
     }
 }
 
-/// One realization's input (SPEC.md). `version` must be 1.
+/// One realization's input (docs/design.md). `version` must be 1.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -75,7 +75,7 @@ pub struct Test {
     pub kind: TestKind,
 }
 
-/// Lab test kinds (PHYSICS.md §8).
+/// Lab test kinds (docs/physics.md §8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TestKind {
@@ -154,7 +154,7 @@ impl Specimen {
 pub struct Grains {
     /// `voronoi` (grain-based model) or `none` (conventional FDEM, per-triangle minerals).
     pub model: GrainModel,
-    /// Mean grain size d, mm; the mean grain area is π d²/4 (PHYSICS.md §1). Ignored by `none`
+    /// Mean grain size d, mm; the mean grain area is π d²/4 (docs/physics.md §1). Ignored by `none`
     /// except as a sanity bound.
     pub mean_size_mm: f64,
     /// Neper's 2D short-edge regularization.
@@ -236,7 +236,7 @@ impl Phase {
     }
 }
 
-/// Strength and toughness of one kind of joint (PHYSICS.md §4).
+/// Strength and toughness of one kind of joint (docs/physics.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLaw {
@@ -273,7 +273,7 @@ pub struct MeshSpec {
     pub min_angle_deg: f64,
 }
 
-/// Platen loading and the stopping rules (PHYSICS.md §6, §8).
+/// Platen loading and the stopping rules (docs/physics.md §6, §8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Loading {
@@ -303,7 +303,7 @@ impl Default for Loading {
     }
 }
 
-/// Numerical knobs (PHYSICS.md §4–6).
+/// Numerical knobs (docs/physics.md §4–6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Numerics {
@@ -320,7 +320,7 @@ pub struct Numerics {
     #[serde(default = "one")]
     pub mass_scaling: f64,
     /// Selective mass scaling, a quantile q in [0, 0.5) (default 0: off): every triangle whose
-    /// own stable step (PHYSICS.md §6 rule of thumb) is below the q-quantile of the mesh's gets
+    /// own stable step (docs/physics.md §6 rule of thumb) is below the q-quantile of the mesh's gets
     /// the density that lifts its step to that quantile. A few slivers where grain boundaries
     /// nearly touch otherwise set the step of the whole mesh; the summary reports the mass added.
     #[serde(default)]

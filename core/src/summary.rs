@@ -1,4 +1,4 @@
-//! The result of one realization (`summary.json`, SPEC.md "Summary"), shared by the worker that
+//! The result of one realization (`summary.json`, docs/design.md §5.1), shared by the worker that
 //! writes it and the server that stores and aggregates it.
 
 use serde::{Deserialize, Serialize};
@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// Layout version of `summary.json`.
 pub const SUMMARY_VERSION: u32 = 1;
 
-/// Broken-joint counts of one boundary kind, by failure mode (PHYSICS.md §4).
+/// Broken-joint counts of one boundary kind, by failure mode (docs/physics.md §4).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
@@ -72,7 +72,7 @@ pub struct EnergyBudget {
     pub balance_error: f64,
 }
 
-/// `summary.json` (SPEC.md).
+/// `summary.json` (docs/design.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Summary {

@@ -1,4 +1,4 @@
-//! FDEM topology (PHYSICS.md §2): every triangle owns its three nodes, and every interior edge
+//! FDEM topology (docs/physics.md §2): every triangle owns its three nodes, and every interior edge
 //! of the conforming triangulation becomes one 4-node cohesive element.
 //!
 //! Storage is structure-of-arrays, ready for the solver's hot loops. Lengths are metres.
@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// What a cohesive element joins (PHYSICS.md §1 "Boundary kinds").
+/// What a cohesive element joins (docs/physics.md §1.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 #[repr(u8)]

@@ -1,5 +1,5 @@
 //! Broad phase: the cell grid finds exactly the brute-force pairs, the Verlet list is reused
-//! while motion stays inside the skin, and intact joints hold pairs out (PHYSICS.md §5).
+//! while motion stays inside the skin, and intact joints hold pairs out (docs/physics.md §5).
 //!
 //! ```text
 //!   random triangles          a meshed block with broken joints     skin reuse

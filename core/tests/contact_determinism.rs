@@ -1,5 +1,5 @@
 //! Determinism and scale: the same input gives bit-identical forces, and the search handles
-//! ~40 k candidate triangles (PHYSICS.md §7 item 9).
+//! ~40 k candidate triangles (docs/physics.md §7.9).
 //!
 //! ```text
 //!   ┌─┬─┬─┬─┬─┬─┬─┐   a block whose joints are all broken and whose pieces are jostled:

@@ -1,4 +1,4 @@
-//! Coulomb friction against a platen (PHYSICS.md §7 item 7).
+//! Coulomb friction against a platen (docs/physics.md §7.7).
 //!
 //! ```text
 //!   v₀ →  ┌──┬──┐            stops after s = v₀²/(2μg)

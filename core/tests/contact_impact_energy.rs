@@ -1,5 +1,5 @@
 //! Undamped, frictionless elastic impact: kinetic + strain + joint-spring + contact energy is
-//! conserved to O(Δt²) (PHYSICS.md §7 item 8).
+//! conserved to O(Δt²) (docs/physics.md §7.8).
 //!
 //! ```text
 //!   ┌──┬──┬──┬──┐     ┌──┬──┬──┬──┐

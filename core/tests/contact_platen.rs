@@ -1,5 +1,5 @@
 //! A block resting on a platen under gravity: the platen's reaction equals the weight, and the
-//! block sinks by d = σℓ/p_n (PHYSICS.md §5, §8).
+//! block sinks by d = σℓ/p_n (docs/physics.md §5, §8).
 //!
 //! ```text
 //!        ┌──┬──┬──┬──┐

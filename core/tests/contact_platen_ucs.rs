@@ -1,5 +1,5 @@
 //! Platens as a UCS machine: two frictionless platens squeeze an elastic block; each platen's
-//! reaction is the measured load σ·W with σ = E/(1−ν²)·ε (plane strain, PHYSICS.md §8), where
+//! reaction is the measured load σ·W with σ = E/(1−ν²)·ε (plane strain, docs/physics.md §8), where
 //! the specimen strain ε excludes the two platen penetrations d = σℓ/p_n.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! Two triangles pressed together at a pressure σ (PHYSICS.md §5, Munjiza 2004 ch. 2).
+//! Two triangles pressed together at a pressure σ (docs/physics.md §5, Munjiza 2004 ch. 2).
 //!
 //! ```text
 //!          apex (L/2, H − d)

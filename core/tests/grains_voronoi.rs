@@ -1,4 +1,4 @@
-//! Seeds, clipped Voronoi cells, regularization and phases (PHYSICS.md §1).
+//! Seeds, clipped Voronoi cells, regularization and phases (docs/physics.md §1).
 
 use std::collections::HashMap;
 

@@ -1,5 +1,5 @@
 //! Brazilian disc between rigid flat platens and the biaxial test with follower-pressure
-//! confinement, end to end on small specimens (PHYSICS.md §8).
+//! confinement, end to end on small specimens (docs/physics.md §8).
 
 mod labtest_support;
 

@@ -1,4 +1,4 @@
-//! UCS, elastic and tension lab tests end to end on small specimens (PHYSICS.md §8).
+//! UCS, elastic and tension lab tests end to end on small specimens (docs/physics.md §8).
 
 mod labtest_support;
 
@@ -49,7 +49,7 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
 
 #[test]
 fn elastic_single_phase_stiff_penalty_returns_input_e_and_nu() {
-    // PHYSICS.md §8: a single-phase elastic column with penalty_factor ≥ 1000 returns the
+    // docs/physics.md §8: a single-phase elastic column with penalty_factor ≥ 1000 returns the
     // input E and ν (within 2 % and 0.02) as uniaxial-stress equivalents of the plane-strain
     // measurements.
     let mut v = homogeneous("elastic", 5.0, 20.0, 10.0);

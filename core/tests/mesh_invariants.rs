@@ -1,4 +1,4 @@
-//! Invariants of the conforming mesh on the example scenes and their variants (PHYSICS.md §1–2).
+//! Invariants of the conforming mesh on the example scenes and their variants (docs/physics.md §1–2).
 
 mod common;
 

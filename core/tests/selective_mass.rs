@@ -1,4 +1,4 @@
-//! Selective mass scaling (`numerics.selective_mass_scaling`, PHYSICS.md §6): a few slivers set
+//! Selective mass scaling (`numerics.selective_mass_scaling`, docs/physics.md §6): a few slivers set
 //! the step of the whole mesh; giving only them more mass lifts the step while the specimen's
 //! mass, and with it the quasi-static answer, barely changes.
 

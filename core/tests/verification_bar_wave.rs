@@ -1,4 +1,4 @@
-//! Bar wave (PHYSICS.md §7.3): a velocity step v₀ at the left end of a long bar (ν = 0).
+//! Bar wave (docs/physics.md §7.3): a velocity step v₀ at the left end of a long bar (ν = 0).
 //!
 //! ```text
 //!   v₀ →│▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒▒│  free end

@@ -1,4 +1,4 @@
-//! Elastic Brazilian disc (PHYSICS.md §7.4): a disc squeezed between two flat platens.
+//! Elastic Brazilian disc (docs/physics.md §7.4): a disc squeezed between two flat platens.
 //!
 //! ```text
 //!                 ▁▁▁▁▁▁▁▁▁  top platen, moved down by a smooth pulse, then held;
@@ -32,7 +32,7 @@ fn disc_scene() -> Scene {
     phase["area_fraction"] = 1.0.into();
     v["phases"] = serde_json::json!([phase]);
     v["numerics"]["fracture"] = false.into();
-    // Quasi-static loading needs many steps: the largest step PHYSICS.md §6 allows, and half the
+    // Quasi-static loading needs many steps: the largest step docs/physics.md §6 allows, and half the
     // default viscosity (which otherwise halves the critical step of this mesh).
     v["numerics"]["time_step_safety"] = 0.5.into();
     v["numerics"]["damping_factor"] = 0.5.into();

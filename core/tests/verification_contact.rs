@@ -1,4 +1,4 @@
-//! Contact verification (PHYSICS.md §7.7, §7.8) through the solver's contact stage.
+//! Contact verification (docs/physics.md §7.7, §7.8) through the solver's contact stage.
 //!
 //! ```text
 //!   friction: block sliding on a platen        incline: gravity tilted by θ

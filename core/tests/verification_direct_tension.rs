@@ -1,4 +1,4 @@
-//! Direct tension (PHYSICS.md §7.5): a bar pulled across a row of joints aligned with the load.
+//! Direct tension (docs/physics.md §7.5): a bar pulled across a row of joints aligned with the load.
 //!
 //! ```text
 //!          ↑ ↑ ↑ ↑ ↑ ↑   top copies: v_y ramped (cosine) to v

@@ -1,4 +1,4 @@
-//! Elastic column (PHYSICS.md §7.2, §8): uniaxial compression of a jointed column, fracture off.
+//! Elastic column (docs/physics.md §7.2, §8): uniaxial compression of a jointed column, fracture off.
 //!
 //! ```text
 //!          v(t) = v₀ sin²(πt/T), then 0         top copies: prescribed v_y
@@ -104,7 +104,7 @@ fn measure(penalty_factor: f64) -> (f64, f64, f64) {
 #[test]
 fn elastic_column_recovers_e_and_nu_after_joint_compliance_correction() {
     let (m_app, nu_app, p) = measure(20.0);
-    // Without the correction the modulus is visibly low (PHYSICS.md §4: ≈ −9 % at p/E = 10).
+    // Without the correction the modulus is visibly low (docs/physics.md §4: ≈ −9 % at p/E = 10).
     let (e_raw, _) = uniaxial_equivalents(m_app, nu_app);
     assert!(e_raw < 0.95 * E, "joint compliance should show: {e_raw:e}");
     let m = remove_joint_compliance(m_app, p, (W / NX as f64) / (H / NY as f64));
@@ -120,7 +120,7 @@ fn elastic_column_recovers_e_and_nu_after_joint_compliance_correction() {
 
 #[test]
 fn elastic_column_stiff_penalty_returns_input_e_and_nu() {
-    // PHYSICS.md §8: with penalty_factor ≥ 1000 the uniaxial-stress equivalents of the raw
+    // docs/physics.md §8: with penalty_factor ≥ 1000 the uniaxial-stress equivalents of the raw
     // plane-strain measurements give the input E within 2 % and ν within 0.02.
     let (m_app, nu_app, _) = measure(1000.0);
     let (e, nu) = uniaxial_equivalents(m_app, nu_app);

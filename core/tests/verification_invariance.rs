@@ -1,4 +1,4 @@
-//! Invariance (PHYSICS.md §7.9): a rigid rotation of the whole problem changes no scalar result
+//! Invariance (docs/physics.md §7.9): a rigid rotation of the whole problem changes no scalar result
 //! beyond round-off, and the same problem gives bit-identical results on 1 and 2 threads.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! Joint shear under constant normal compression (PHYSICS.md §7.6).
+//! Joint shear under constant normal compression (docs/physics.md §7.6).
 //!
 //! ```text
 //!            σ_n (follower pressure, ramped in, then held)

@@ -1,4 +1,4 @@
-//! Patch test (PHYSICS.md §7.1): a uniform deformation of any mesh gives the exact uniform stress
+//! Patch test (docs/physics.md §7.1): a uniform deformation of any mesh gives the exact uniform stress
 //! in every triangle, zero force at every vertex and no joint damage.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! Command-line arguments (clap derive). SPEC.md "Commands".
+//! Command-line arguments (clap derive). docs/design.md §2.
 
 use std::path::PathBuf;
 

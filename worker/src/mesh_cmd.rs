@@ -1,4 +1,4 @@
-//! `grainfrac-worker mesh SCENE.json --out DIR`: grains and mesh only (SPEC.md "Commands").
+//! `grainfrac-worker mesh SCENE.json --out DIR`: grains and mesh only (docs/design.md §2).
 //!
 //! Writes `DIR/mesh.json` (the [`MeshReport`](grainfrac_core::mesh::MeshReport)) and
 //! `DIR/specimen.svg`. A rejected scene writes nothing, not even DIR.

@@ -1,5 +1,5 @@
 //! `grainfrac-worker run SCENE.json --out DIR [--threads N]`: one realization, locally, no
-//! server (SPEC.md "Commands").
+//! server (docs/design.md §2).
 //!
 //! Writes `DIR/summary.json`, `DIR/curve.csv`, `DIR/specimen.svg`, `DIR/cracks.svg` and, with
 //! `output.hdf5`, `DIR/result.h5` + `DIR/result.xdmf` (the `hdf5` feature, on by default; a

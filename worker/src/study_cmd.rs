@@ -1,5 +1,5 @@
 //! `grainfrac-worker study SCENE.json --out DIR [--threads N]`: speed against error of the
-//! numerical knobs (PHYSICS.md §6: "mass scaling is allowed only where the speed-vs-error study
+//! numerical knobs (docs/physics.md §6: "mass scaling is allowed only where the speed-vs-error study
 //! shows its cost").
 //!
 //! The scene itself is the **reference** (treat it as the finest, slowest, most accurate set-up

@@ -1,5 +1,6 @@
+#![cfg(feature = "hdf5")]
 //! `result.xdmf` + `result.h5` of a real run read by readers outside this project: Python's
-//! h5py and meshio (`tests/python/check_result_files.py`): the SPEC layout, a `units` attribute
+//! h5py and meshio (`tests/python/check_result_files.py`): the layout of docs/design.md §6, a `units` attribute
 //! on every dataset, the stress as a plane-strain 3×3 `Tensor`, grain, phase and boundary kind as
 //! cell data, and block names that stay the same at every time step.
 //!

@@ -1,8 +1,8 @@
 //! Broad phase: a uniform cell grid over bounding circles with a Verlet skin
-//! (Munjiza 2004, ch. 3, NBS idea; PHYSICS.md §5).
+//! (Munjiza 2004, ch. 3, NBS idea; docs/physics.md §5).
 //!
 //! Each candidate triangle is bounded by the circle about its centroid through its farthest
-//! corner (radius r; PHYSICS.md names the circumradius, which this replaces because it is
+//! corner (radius r; docs/physics.md names the circumradius, which this replaces because it is
 //! tighter for obtuse triangles and just as safe). A pair is kept when |c_i − c_j| ≤ r_i + r_j + 2·skin.
 //! While no node has moved more than `skin` since the search, every triangle stays inside its
 //! circle grown by `skin`, so every pair that can touch is already in the list and the search

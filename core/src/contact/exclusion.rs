@@ -1,4 +1,4 @@
-//! Which triangle pairs may touch (PHYSICS.md §5: "intact neighbours are held by their joint
+//! Which triangle pairs may touch (docs/physics.md §5: "intact neighbours are held by their joint
 //! and need no contact").
 //!
 //! * Two triangles sharing an edge interact only once the cohesive joint on that edge broke.

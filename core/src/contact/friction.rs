@@ -1,4 +1,4 @@
-//! Coulomb friction with an elastic slip spring and a return mapping (PHYSICS.md §5; the
+//! Coulomb friction with an elastic slip spring and a return mapping (docs/physics.md §5; the
 //! penalty form of Munjiza 2004, ch. 3, and Mahabadi et al. 2012).
 //!
 //! A contact stores its elastic slip u_e (m, along the contact tangent). Each step the slip

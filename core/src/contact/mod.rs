@@ -1,5 +1,5 @@
 //! Contact between pieces that can touch: broad phase, potential-based narrow phase, friction,
-//! rigid platens (PHYSICS.md §5; Munjiza 2004, ch. 2–3).
+//! rigid platens (docs/physics.md §5; Munjiza 2004, ch. 2–3).
 //!
 //! Candidates are the triangles on a free surface: those owning a `boundary_edges` entry and,
 //! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint, each
@@ -58,12 +58,12 @@ use exclusion::Bonds;
 use narrow::Tri;
 use rayon::prelude::*;
 
-/// Contact parameters (PHYSICS.md §5).
+/// Contact parameters (docs/physics.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
     /// Normal penalty p_n, Pa: the potential's scale (narrow phase: flat contact pressure
     /// σ = 3 p_n d (1/H_A + 1/H_B)) and the platen pressure p_n·δ/ℓ. For a crack closing as
-    /// stiffly as its joint was (σ = (p/h)·o, PHYSICS.md §4) take p_n ≈ p·H/(6h), about 0.14 p
+    /// stiffly as its joint was (σ = (p/h)·o, docs/physics.md §4) take p_n ≈ p·H/(6h), about 0.14 p
     /// on equilateral triangles; the nodal stiffness is then about that of the joints.
     pub penalty_pa: f64,
     /// Tangential penalty ratio p_t/p_n of the elastic slip spring (≈ 0.1).
@@ -295,7 +295,7 @@ impl ContactSystem {
 
     /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of
     /// [`narrow::node_stiffness_bound`] over all triangles (any may become a candidate) and the
-    /// platen's p_n/2. Use it with the nodal mass in the stable time step (PHYSICS.md §6).
+    /// platen's p_n/2. Use it with the nodal mass in the stable time step (docs/physics.md §6).
     pub fn max_node_stiffness(mesh: &FdemMesh, params: &ContactParams) -> f64 {
         (0..mesh.n_triangles())
             .map(|t| {

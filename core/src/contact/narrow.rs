@@ -1,5 +1,5 @@
 //! Narrow phase: Munjiza's distributed potential contact between two triangles
-//! (Munjiza 2004, ch. 2, "potential contact force"; PHYSICS.md §5).
+//! (Munjiza 2004, ch. 2, "potential contact force"; docs/physics.md §5).
 //!
 //! Each triangle T carries the potential φ_T = 3·min(λ₀, λ₁, λ₂) of its area coordinates:
 //! zero on its boundary, 1 at its centroid, piecewise linear on the three sub-triangles cut by
@@ -27,7 +27,7 @@
 //!
 //! Flat contact between two triangles with altitudes H_C, H_T onto the contact line gives the
 //! pressure σ = 3 p_n d (1/H_C + 1/H_T), i.e. the penetration d = σ / (3 p_n (1/H_C + 1/H_T))
-//! (= σH/(6 p_n) for equal altitudes): PHYSICS.md's d = σh/p_n with h = H/6.
+//! (= σH/(6 p_n) for equal altitudes): docs/physics.md's d = σh/p_n with h = H/6.
 
 /// A triangle's corners (counter-clockwise), m.
 pub type Tri = [[f64; 2]; 3];
@@ -64,7 +64,7 @@ pub fn area_coordinate_gradients(t: &Tri, a2: f64) -> [[f64; 2]; 3] {
 /// Upper estimate of the nodal contact stiffness triangle `t` can present, N/m per m: a node of
 /// an edge of length ℓ pressed flat onto a triangle of altitude H feels 1.5 p_n ℓ/H from each
 /// side of the symmetric treatment, so k ≤ 3 p_n ℓ_max/H_min = 3 p_n ℓ_max²/(2A). For the
-/// solver's stable time step (PHYSICS.md §6); ≈ 3.5 p_n for an equilateral triangle.
+/// solver's stable time step (docs/physics.md §6); ≈ 3.5 p_n for an equilateral triangle.
 pub fn node_stiffness_bound(t: &Tri, p_n: f64) -> f64 {
     let l2 = (0..3)
         .map(|k| {

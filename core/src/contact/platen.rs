@@ -1,17 +1,17 @@
-//! Rigid flat platens (no mesh) against the specimen's free edges (PHYSICS.md §5, §8).
+//! Rigid flat platens (no mesh) against the specimen's free edges (docs/physics.md §5, §8).
 //!
 //! A platen is the half-plane behind the line through `point` with unit normal `normal`
 //! (pointing into the specimen). A specimen edge a–b has the gap g(ξ) = (x(ξ) − point)·n,
 //! linear in the edge parameter ξ ∈ [0, 1]; its penetration is δ = max(0, −g). The penalty
 //! energy is E = (p_n/2) ∫₀¹ δ² dξ, so the contact pressure on the edge is (p_n/ℓ)·δ, the same
-//! penalty-per-length convention as the cohesive joint (PHYSICS.md §4: σ = (p/h)·o): a flat
-//! pressed at σ sinks by d = σℓ/p_n (PHYSICS.md §5, h = the edge length ℓ). The node forces
+//! penalty-per-length convention as the cohesive joint (docs/physics.md §4: σ = (p/h)·o): a flat
+//! pressed at σ sinks by d = σℓ/p_n (docs/physics.md §5, h = the edge length ℓ). The node forces
 //! f_a = p_n n ∫ δ (1−ξ) dξ, f_b = p_n n ∫ δ ξ dξ are the exact gradient of E (Simpson's rule on
 //! the penetrating part is exact).
 
 use super::{ContactStep, ContactSystem, NodalState, friction};
 
-/// A rigid flat platen (no mesh): PHYSICS.md §5 "platens are rigid bodies with prescribed
+/// A rigid flat platen (no mesh): docs/physics.md §5 "platens are rigid bodies with prescribed
 /// velocity"; their reaction force is the measured load (§8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Platen {

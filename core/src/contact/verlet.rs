@@ -1,4 +1,4 @@
-//! Upkeep of the Verlet list (PHYSICS.md §5): a full broad-phase search when a candidate node has
+//! Upkeep of the Verlet list (docs/physics.md §5): a full broad-phase search when a candidate node has
 //! moved beyond the skin, an incremental update when joints broke, and the merge that carries
 //! each surviving pair's stored slip over to the new list.
 

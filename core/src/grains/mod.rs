@@ -1,4 +1,4 @@
-//! Grain structures: Poisson seeds, clipped Voronoi cells, Neper regularization, mineral phases (PHYSICS.md §1).
+//! Grain structures: Poisson seeds, clipped Voronoi cells, Neper regularization, mineral phases (docs/physics.md §1).
 //!
 //! Everything here works in millimetres, the scene's unit; the mesher converts to metres.
 //! The grain structure is one planar graph: cells that touch share vertex indices exactly, so a
@@ -281,7 +281,7 @@ pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-/// Number of grains N = round(A / a_mean), a_mean = π d²/4 (PHYSICS.md §1), at least 1.
+/// Number of grains N = round(A / a_mean), a_mean = π d²/4 (docs/physics.md §1), at least 1.
 pub fn grain_count(domain_area_mm2: f64, mean_size_mm: f64) -> usize {
     let a_mean = std::f64::consts::PI * mean_size_mm * mean_size_mm / 4.0;
     ((domain_area_mm2 / a_mean).round() as usize).max(1)

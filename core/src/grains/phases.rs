@@ -1,4 +1,4 @@
-//! Mineral phases (PHYSICS.md §1): one mineral per item (a grain, or a triangle in the
+//! Mineral phases (docs/physics.md §1): one mineral per item (a grain, or a triangle in the
 //! conventional model) so that the area fractions match the targets within one item's area.
 //!
 //! Greedy on area, randomised by the seed: items are taken largest first (ties in a random

@@ -1,4 +1,4 @@
-//! Neper's 2D regularization (Quey, Dawson & Barbe 2011; PHYSICS.md §1): delete edges shorter
+//! Neper's 2D regularization (Quey, Dawson & Barbe 2011; docs/physics.md §1): delete edges shorter
 //! than `sel`, shortest first, merging their two vertices into the midpoint.
 //!
 //! A merged vertex on the domain boundary stays on it (the midpoint is projected onto the side
@@ -7,7 +7,7 @@
 //! but the edge through the interior), or fold a cell over itself. Up to `max_loops` loops, or
 //! until a loop deletes nothing.
 //!
-//! [`remove_sharp_corners`] follows (PHYSICS.md §2 suggests it): it blunts grain corners sharper
+//! [`remove_sharp_corners`] follows (docs/physics.md §2 suggests it): it blunts grain corners sharper
 //! than the mesh's target angle by moving their vertices, since no mesh beats the sharpest
 //! corner of its input.
 
@@ -332,7 +332,7 @@ pub struct CornerReport {
     pub moves: u32,
 }
 
-/// Blunt grain corners sharper than `target_deg` by moving their vertex (PHYSICS.md §2: no mesh
+/// Blunt grain corners sharper than `target_deg` by moving their vertex (docs/physics.md §2: no mesh
 /// beats the sharpest grain corner). A vertex with a sharp corner moves by a small pattern
 /// search (steps of a quarter of its shortest edge, halved when nothing helps; sliding along
 /// the side or rim when it lies on the boundary; domain corners stay put) that raises the

@@ -1,4 +1,4 @@
-//! Poisson seeds (PHYSICS.md §1): N independent uniform points in the domain.
+//! Poisson seeds (docs/physics.md §1): N independent uniform points in the domain.
 //!
 //! The generator is `ChaCha8Rng` seeded with the scene seed, on the stream of the realization
 //! index, so every (seed, realization) pair is a fixed, portable grain structure.

@@ -1,4 +1,4 @@
-//! Voronoi cells of the seeds, clipped to the domain (PHYSICS.md §1), as one planar graph.
+//! Voronoi cells of the seeds, clipped to the domain (docs/physics.md §1), as one planar graph.
 //!
 //! The Delaunay triangulation (spade) gives each seed its natural neighbours; the cell is the
 //! domain cut by the bisector half-planes of those neighbours. A rectangle is clipped as a

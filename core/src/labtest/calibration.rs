@@ -1,7 +1,7 @@
 //! Calibration of the granite strength micro-parameters against Lac du Bonnet granite
-//! (PHYSICS.md §9: E 69 ± 5.8 GPa, ν 0.26 ± 0.04, UCS 200 ± 22 MPa, BTS 9.3 ± 1.3 MPa).
+//! (docs/physics.md §9: E 69 ± 5.8 GPa, ν 0.26 ± 0.04, UCS 200 ± 22 MPa, BTS 9.3 ± 1.3 MPa).
 //!
-//! **Procedure.** The elastic constants come from the minerals (PHYSICS.md §9) and are not
+//! **Procedure.** The elastic constants come from the minerals (docs/physics.md §9) and are not
 //! tuned. The strengths are tuned by one transform of every joint law (the four intraphase laws
 //! and the homophase and interphase boundaries alike, so the ordering "grain interiors stronger
 //! than boundaries, interphase weakest" of the scene is kept), [`StrengthScaling`]:

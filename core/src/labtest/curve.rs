@@ -1,5 +1,5 @@
 //! The recorded history of a lab test: one [`CurvePoint`] per sampling interval, written as
-//! `curve.csv` and `/curve/*` in the HDF5 file (SPEC.md).
+//! `curve.csv` and `/curve/*` in the HDF5 file (docs/design.md).
 //!
 //! Sign conventions (what a lab sheet shows):
 //! - `axial_stress_mpa` and `axial_strain` are positive along the load: compression positive in
@@ -43,7 +43,7 @@ pub struct CurvePoint {
     pub kinetic_j: f64,
 }
 
-/// Column names of `curve.csv`, in order (the SPEC's five first).
+/// Column names of `curve.csv`, in order (the five of docs/design.md §5.3 first).
 pub const CURVE_COLUMNS: [&str; 14] = [
     "time_s",
     "axial_strain",

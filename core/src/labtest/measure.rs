@@ -1,4 +1,4 @@
-//! What a rock mechanics lab reports, computed from the recorded curve (PHYSICS.md §8; ISRM
+//! What a rock mechanics lab reports, computed from the recorded curve (docs/physics.md §8; ISRM
 //! suggested methods for uniaxial compression, Fairhurst & Hudson 1999).
 //!
 //! Definitions used here (all stresses in the test's own sign, see [`super::curve`]):

@@ -1,5 +1,5 @@
 //! Lab tests on the solver: `ucs`, `brazilian`, `biaxial`, `tension`, `elastic`, with what a rock
-//! mechanics lab reports, computed from the platen reactions (PHYSICS.md §6, §8).
+//! mechanics lab reports, computed from the platen reactions (docs/physics.md §6, §8).
 //!
 //! [`run_scene`] runs one realization end to end: mesh the scene, build the solver, install the
 //! loading frame ([`setup::Frame`]: grips or contact platens, confinement, ramps as solver hooks

@@ -1,11 +1,11 @@
-//! Platen and grip motion: the speed programme every lab test loads with (PHYSICS.md §6), and
+//! Platen and grip motion: the speed programme every lab test loads with (docs/physics.md §6), and
 //! the hook that drives the solver's rigid platens ([`crate::solver::Solver::add_platen`]) along
 //! their normals with it.
 
 use crate::solver::{Hook, Loads, Solver};
 
 /// Speed of a platen or grip against time: 0 before `start_s`, a cosine ramp from 0 to
-/// `speed_m_s` over `ramp_s` (PHYSICS.md §6: smooth start over ≳ 10 wave transits), then constant.
+/// `speed_m_s` over `ramp_s` (docs/physics.md §6: smooth start over ≳ 10 wave transits), then constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpeedProgramme {
     /// Final speed, m/s.

@@ -1,4 +1,4 @@
-//! How each lab test holds and loads the specimen (PHYSICS.md §6, §8), and how its load and
+//! How each lab test holds and loads the specimen (docs/physics.md §6, §8), and how its load and
 //! strains are read back.
 //!
 //! - `ucs`, `elastic`, `biaxial`: the top and bottom node sets move towards the centre with
@@ -25,7 +25,7 @@ use crate::topology::FdemMesh;
 
 use super::platens::{PlatenDrive, SpeedProgramme};
 
-/// Length of the loading ramp, in P-wave transits across the specimen (PHYSICS.md §6: ≳ 10).
+/// Length of the loading ramp, in P-wave transits across the specimen (docs/physics.md §6: ≳ 10).
 pub const RAMP_TRANSITS: f64 = 10.0;
 /// Biaxial: the confining pressure is held this many ramp lengths before axial loading starts.
 pub const CONFINEMENT_HOLD_RAMPS: f64 = 0.5;

@@ -111,7 +111,7 @@ impl StopRule for MaxSteps {
 }
 
 /// `energy_growth_after_peak`: an energy excess while the specimen is already failing (broken
-/// faces closing under load, PHYSICS.md §4) ends the run with the peak already measured; before
+/// faces closing under load, docs/physics.md §4) ends the run with the peak already measured; before
 /// the peak it is an error.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EnergyGrowthAfterPeak;

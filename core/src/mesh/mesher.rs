@@ -1,4 +1,4 @@
-//! Conforming constrained-Delaunay mesh of a grain structure (PHYSICS.md §2), with spade.
+//! Conforming constrained-Delaunay mesh of a grain structure (docs/physics.md §2), with spade.
 //!
 //! Every grain edge is a constraint, so every grain boundary becomes a chain of element edges
 //! and no triangle straddles two grains. Ruppert/Chew refinement (spade's `refine`) brings the

@@ -1,4 +1,4 @@
-//! Conforming constrained-Delaunay meshing of grain structures and mesh quality statistics (PHYSICS.md §2).
+//! Conforming constrained-Delaunay meshing of grain structures and mesh quality statistics (docs/physics.md §2).
 //!
 //! [`mesh_scene`] runs the whole pipeline of one realization: Poisson seeds → clipped Voronoi →
 //! Neper regularization (edge deletion, then sharp-corner removal at the scene's
@@ -72,7 +72,7 @@ pub struct StageTimings {
     pub topology_s: f64,
 }
 
-/// Mesh statistics of one realization, serialised as `mesh.json` (SPEC.md). Lengths in mm.
+/// Mesh statistics of one realization, serialised as `mesh.json` (docs/design.md). Lengths in mm.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct MeshReport {
     /// Number of grains (0 in the conventional model).
@@ -101,11 +101,11 @@ pub struct MeshReport {
     pub sharp_corners: usize,
     /// Shortest element edge, mm.
     pub min_edge_mm: f64,
-    /// Shortest triangle altitude, mm (sets the stable time step, PHYSICS.md §6).
+    /// Shortest triangle altitude, mm (sets the stable time step, docs/physics.md §6).
     pub min_altitude_mm: f64,
     /// Shortest grain edge, mm.
     pub min_grain_edge_mm: f64,
-    /// |Σ grain areas − outline area| / outline area (tiling check, PHYSICS.md §1).
+    /// |Σ grain areas − outline area| / outline area (tiling check, docs/physics.md §1).
     pub grain_area_error: f64,
     /// |Σ triangle areas − mesh outline area| / mesh outline area.
     pub mesh_area_error: f64,

@@ -1,4 +1,4 @@
-//! Mesh quality statistics: triangle angles, edge lengths, altitudes (PHYSICS.md §2, §6).
+//! Mesh quality statistics: triangle angles, edge lengths, altitudes (docs/physics.md §2, §6).
 
 use serde::Serialize;
 

@@ -1,4 +1,4 @@
-//! `result.h5` in the SPEC layout, `grainfrac_layout = 1` (SPEC.md "HDF5"):
+//! `result.h5` in the layout of docs/design.md §6, `grainfrac_layout = 1` (docs/design.md §6):
 //!
 //! ```text
 //! /                      attributes grainfrac_layout (u32 = 1), scene (JSON), core_version,

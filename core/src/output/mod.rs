@@ -1,4 +1,4 @@
-//! Result files of one realization (SPEC.md): `summary.json`, `curve.csv`, `specimen.svg`,
+//! Result files of one realization (docs/design.md): `summary.json`, `curve.csv`, `specimen.svg`,
 //! `cracks.svg` (stress and crack kinds over the loading, [`cracks`]), and with the `hdf5`
 //! feature `result.h5` + `result.xdmf` (ParaView).
 //!

@@ -15,7 +15,7 @@ use crate::scene::GrainModel;
 use crate::solver::{BrokenJoint, FailureMode};
 use crate::topology::BoundaryKind;
 
-/// How a cohesive element broke (PHYSICS.md §4 "Failure mode").
+/// How a cohesive element broke (docs/physics.md §4.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum CrackMode {
     /// Opening (tensile).

@@ -1,5 +1,5 @@
 //! `result.xdmf`: an XDMF 3 description of the snapshots in `result.h5`, so ParaView (and
-//! meshio's `TimeSeriesReader`) open the run as a time series (SPEC.md "HDF5").
+//! meshio's `TimeSeriesReader`) open the run as a time series (docs/design.md §6).
 //!
 //! The domain holds two temporal collections, `cohesive` then `triangles`. Each step of a
 //! collection is a uniform grid with the collection's name, so the block names stay the same

@@ -1,4 +1,4 @@
-//! Closed-form answers the verification tests check against (PHYSICS.md §4, §7, §8).
+//! Closed-form answers the verification tests check against (docs/physics.md §4, §7, §8).
 
 use std::f64::consts::PI;
 
@@ -21,18 +21,18 @@ pub fn svk_cauchy_stress(f: [f64; 4], e: f64, nu: f64) -> [f64; 3] {
     [sigma[(0, 0)], sigma[(1, 1)], sigma[(0, 1)]]
 }
 
-/// Plane-strain uniaxial-stress slope M = E/(1−ν²), Pa (PHYSICS.md §8).
+/// Plane-strain uniaxial-stress slope M = E/(1−ν²), Pa (docs/physics.md §8).
 pub fn plane_strain_modulus(e: f64, nu: f64) -> f64 {
     e / (1.0 - nu * nu)
 }
 
-/// Plane-strain lateral ratio ν' = ν/(1−ν) (PHYSICS.md §8).
+/// Plane-strain lateral ratio ν' = ν/(1−ν) (docs/physics.md §8).
 pub fn plane_strain_lateral_ratio(nu: f64) -> f64 {
     nu / (1.0 - nu)
 }
 
 /// Uniaxial-stress equivalents (E, ν) of a measured plane-strain slope M and lateral ratio ν':
-/// ν = ν'/(1+ν'), E = M(1−ν²) (PHYSICS.md §8).
+/// ν = ν'/(1+ν'), E = M(1−ν²) (docs/physics.md §8).
 pub fn uniaxial_equivalents(m: f64, nu_prime: f64) -> (f64, f64) {
     let nu = nu_prime / (1.0 + nu_prime);
     (m * (1.0 - nu * nu), nu)
@@ -41,7 +41,7 @@ pub fn uniaxial_equivalents(m: f64, nu_prime: f64) -> (f64, f64) {
 /// Joint compliance of a structured mesh of Δa × Δb cells (one diagonal each) loaded in uniaxial
 /// stress along the Δb side, with joints on every edge of equal normal and shear penalty p:
 /// the joints across the load (length Δa) and the diagonals each add σ²Δa²/(2p) of energy per
-/// cell, so 1/M_app = 1/M + 2Δa/(pΔb) (PHYSICS.md §4 "artificial compliance" for this mesh).
+/// cell, so 1/M_app = 1/M + 2Δa/(pΔb) (docs/physics.md §4.8 for this mesh).
 pub fn joint_compliant_modulus(m: f64, penalty_pa: f64, da_over_db: f64) -> f64 {
     1.0 / (1.0 / m + 2.0 * da_over_db / penalty_pa)
 }
@@ -57,7 +57,7 @@ pub fn wave_stress(density: f64, wave_speed: f64, v0: f64) -> f64 {
 }
 
 /// Brazilian disc (diameter D, thickness t, load P): centre stresses (σxx, σyy), Pa, tension
-/// positive: 2P/(πDt) and −6P/(πDt) (PHYSICS.md §7.4).
+/// positive: 2P/(πDt) and −6P/(πDt) (docs/physics.md §7.4).
 pub fn brazilian_centre(p: f64, d: f64, t: f64) -> (f64, f64) {
     let s = 2.0 * p / (PI * d * t);
     (s, -3.0 * s)
@@ -85,7 +85,7 @@ pub fn joint_shear_strength(cohesion: f64, sigma_n: f64, tan_phi: f64) -> f64 {
 }
 
 /// Fracture energy a mode I crack of `length` dissipates: G_I · length · t, J, plus what the
-/// joint stored at its peak, (2/3) f_t o_p per unit area with o_p = 2h f_t/p (PHYSICS.md §4).
+/// joint stored at its peak, (2/3) f_t o_p per unit area with o_p = 2h f_t/p (docs/physics.md §4).
 pub fn mode_i_dissipation(g_i: f64, ft: f64, h: f64, penalty: f64, length: f64, t: f64) -> f64 {
     let op = 2.0 * h * ft / penalty;
     (g_i + 2.0 / 3.0 * ft * op) * length * t

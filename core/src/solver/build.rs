@@ -205,7 +205,7 @@ impl Solver {
     /// Why p/6: Munjiza's symmetric potential pushes two faces that overlap by δ apart with
     /// 6·p_n·δ·h/a (h the edge, a the altitude; φ = 3δ/a from each side), while the joint in
     /// compression pushed with p·δ. With p_n = p/6 a joint that breaks while closed hands over
-    /// to contact without a jump in force or energy (PHYSICS.md §4, "known energy pump"); with
+    /// to contact without a jump in force or energy (docs/physics.md §4, "known energy pump"); with
     /// p_n = p the handover injects five times the joint's compression energy. A platen then
     /// sinks by 6σℓ/p (≈ 4·10⁻⁷ m at 200 MPa, ℓ = 0.5 mm, p = 1.4 TPa).
     pub fn default_contact_params(&self) -> ContactParams {
@@ -223,7 +223,7 @@ impl Solver {
         }
     }
 
-    /// Switch contact on (PHYSICS.md §5) with these parameters. Joints broken so far become
+    /// Switch contact on (docs/physics.md §5) with these parameters. Joints broken so far become
     /// candidates; the search runs once a joint has broken, or at once if there are platens.
     /// Contact forces are per metre of thickness: use it with `thickness_m` = 1.
     pub fn enable_contact(&mut self, params: ContactParams) {

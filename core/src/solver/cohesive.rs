@@ -1,4 +1,4 @@
-//! The 4-node intrinsic cohesive element (PHYSICS.md §4; Munjiza 2004 ch. 8; Y-Geo, Mahabadi
+//! The 4-node intrinsic cohesive element (docs/physics.md §4; Munjiza 2004 ch. 8; Y-Geo, Mahabadi
 //! et al. 2012; softening after Evans & Marathe 1968).
 //!
 //! Opening o = Δx·n and slip s = Δx·e, Δx = x_B − x_A, on the current mid-line of the two faces,
@@ -22,7 +22,7 @@ use crate::topology::BoundaryKind;
 
 use super::params::CohesiveLaw;
 
-/// Evans–Marathe softening constants a, b, c (PHYSICS.md §4).
+/// Evans–Marathe softening constants a, b, c (docs/physics.md §4).
 const EM_A: f64 = 0.63;
 const EM_B: f64 = 1.8;
 const EM_C: f64 = 6.0;
@@ -56,7 +56,7 @@ fn shape_integral(xi: f64) -> f64 {
     }
 }
 
-/// Failure mode of a broken joint (PHYSICS.md §4).
+/// Failure mode of a broken joint (docs/physics.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum FailureMode {
@@ -522,7 +522,7 @@ pub(crate) fn cohesive_chunk(
 }
 
 impl SofteningState {
-    /// The failure mode implied by this history (PHYSICS.md §4).
+    /// The failure mode implied by this history (docs/physics.md §4).
     pub fn mode(&self) -> FailureMode {
         match (self.opened, self.slid) {
             (_, false) => FailureMode::ModeI,

@@ -1,4 +1,4 @@
-//! The energy budget (PHYSICS.md §7.8), each term accumulated directly.
+//! The energy budget (docs/physics.md §7.8), each term accumulated directly.
 //!
 //! Time alignment with central differences (v at half steps): the kinetic energy at step n is
 //! K^n = ½ m v^{n−½}·v^{n+½} (the exact invariant of the leapfrog for linear systems); a force

@@ -3,7 +3,7 @@
 //!
 //! Prescribed velocities are [`VelocityBc`]s owned by the solver (a hook only changes their
 //! velocity); nodal forces are pushed into the [`Loads`] buffer every step. The solver accounts
-//! the work of both (PHYSICS.md §7.8) and reports each BC's reaction.
+//! the work of both (docs/physics.md §7.8) and reports each BC's reaction.
 
 use super::{Platen, Solver, SolverError};
 use crate::summary::StopReason;
@@ -109,7 +109,7 @@ pub(super) struct LoadedNodes<'a> {
 }
 
 /// Running sums of the power of loads and constraints at the velocities before and after the
-/// step's update, W: ½Δt times each is a half of the step's work (PHYSICS.md §7.8).
+/// step's update, W: ½Δt times each is a half of the step's work (docs/physics.md §7.8).
 #[derive(Debug, Clone, Copy, Default)]
 struct PowerSums {
     before: f64,
@@ -197,7 +197,7 @@ fn advance_platen(pl: &mut Platen, prev: &mut [f64; 2], dt: f64, power: &mut Pow
     *prev = pl.velocity;
 }
 
-/// The smooth start of PHYSICS.md §6: ½(1 − cos(πt/T)) rising from 0 to 1 over `ramp_s`, then 1
+/// The smooth start of docs/physics.md §6: ½(1 − cos(πt/T)) rising from 0 to 1 over `ramp_s`, then 1
 /// (a ramp of 0 s is 1 at once).
 pub fn cosine_ramp(t: f64, ramp_s: f64) -> f64 {
     if t >= ramp_s {
@@ -207,7 +207,7 @@ pub fn cosine_ramp(t: f64, ramp_s: f64) -> f64 {
     }
 }
 
-/// Ramp a BC's velocity from 0 to `target_m_s` with a cosine start over `ramp_s` (PHYSICS.md §6),
+/// Ramp a BC's velocity from 0 to `target_m_s` with a cosine start over `ramp_s` (docs/physics.md §6),
 /// then hold it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VelocityRamp {
@@ -252,7 +252,7 @@ impl Hook for ConstantLoads {
     }
 }
 
-/// A pressure on free edges that follows their current orientation (confinement, PHYSICS.md §8).
+/// A pressure on free edges that follows their current orientation (confinement, docs/physics.md §8).
 /// Each edge is a node pair (P, Q) counter-clockwise around its triangle, so its outward normal
 /// is (Δy, −Δx)/|Δ|; the pressure pushes inwards with half the edge force on each end.
 #[derive(Debug, Clone, PartialEq)]

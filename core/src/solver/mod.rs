@@ -1,4 +1,4 @@
-//! The explicit FDEM solver: triangles, cohesive joints, time step, energy budget (PHYSICS.md §3,
+//! The explicit FDEM solver: triangles, cohesive joints, time step, energy budget (docs/physics.md §3,
 //! §4, §6, §7).
 //!
 //! One [`Solver::step`] runs a fixed sequence of stages, each bracketed by a timer

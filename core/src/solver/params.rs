@@ -6,7 +6,7 @@
 
 use crate::scene::{JointLaw, Phase, Scene};
 
-/// All numerical parameters of one simulation (PHYSICS.md §3, §4, §6). SI units.
+/// All numerical parameters of one simulation (docs/physics.md §3, §4, §6). SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverParams {
     /// Joint penalty p as a multiple of the largest Young's modulus, – (default 20).
@@ -111,7 +111,7 @@ impl PhaseMaterial {
     }
 }
 
-/// A joint law in SI units (PHYSICS.md §4).
+/// A joint law in SI units (docs/physics.md §4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CohesiveLaw {
     /// Tensile strength f_t, Pa.
@@ -153,7 +153,7 @@ pub struct Materials {
 
 impl Materials {
     /// Convert the scene's phases and boundaries to SI; densities are multiplied by
-    /// `mass_scaling` (PHYSICS.md §6).
+    /// `mass_scaling` (docs/physics.md §6).
     pub fn from_scene(scene: &Scene, mass_scaling: f64) -> Self {
         let phase = |p: &Phase| PhaseMaterial {
             density_kg_m3: p.density_kg_m3 * mass_scaling,
@@ -182,7 +182,7 @@ impl Materials {
         }
     }
 
-    /// Largest Young's modulus of all phases, Pa (the penalty's reference, PHYSICS.md §4).
+    /// Largest Young's modulus of all phases, Pa (the penalty's reference, docs/physics.md §4).
     pub fn max_youngs_modulus_pa(&self) -> f64 {
         self.phases
             .iter()

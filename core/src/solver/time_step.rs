@@ -1,10 +1,10 @@
-//! The stable time step from the actual mesh (PHYSICS.md §6).
+//! The stable time step from the actual mesh (docs/physics.md §6).
 //!
 //! Central differences are stable for Δt ≤ 2/ω_max (undamped) and Δt ≤ (2/ω)(√(1+ξ²) − ξ) for a
 //! mode with damping ratio ξ. ω_max² is the largest eigenvalue of M⁻¹K: it is found by power
 //! iteration on the assembled (linearised, initial-state) operator, through the element kernels
 //! themselves, so the result is the mesh's own critical step, not a rule of thumb. The rule of
-//! thumb of PHYSICS.md §6 (Δt ≈ 0.66 h_min √(ρ/p), bulk h/c_p) is reported beside it.
+//! thumb of docs/physics.md §6 (Δt ≈ 0.66 h_min √(ρ/p), bulk h/c_p) is reported beside it.
 
 use crate::topology::FdemMesh;
 
@@ -91,7 +91,7 @@ pub fn damped_critical_step(omega_max: f64, xi: f64) -> f64 {
     2.0 / omega_max * ((1.0 + xi * xi).sqrt() - xi)
 }
 
-/// Selective mass scaling (PHYSICS.md §6: the smallest elements set the step).
+/// Selective mass scaling (docs/physics.md §6: the smallest elements set the step).
 ///
 /// `steps[t]` is each triangle's own rule-of-thumb stable step (s). Every triangle below the
 /// `quantile` of them gets its density multiplied by (Δt_q/Δt_t)², which raises its own step to
@@ -118,7 +118,7 @@ pub fn selective_mass_factors(steps: &[f64], quantile: f64) -> (Vec<f64>, f64) {
     (factors, floor)
 }
 
-/// A triangle's own stable step by the rule of thumb of PHYSICS.md §6, s: the smaller of the
+/// A triangle's own stable step by the rule of thumb of docs/physics.md §6, s: the smaller of the
 /// joint-penalty limit 0.66·h·√(ρ/p) and the bulk limit h/c_p, with h its smallest altitude (m),
 /// ρ its density (kg/m³, mass scaling included) and p the joint penalty (Pa).
 pub(super) fn own_step_estimate(phase: &PhaseMaterial, h_m: f64, penalty_pa: f64) -> f64 {

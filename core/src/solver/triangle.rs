@@ -1,4 +1,4 @@
-//! Constant-strain triangles at finite strain (PHYSICS.md §3; Munjiza 2004, ch. 4).
+//! Constant-strain triangles at finite strain (docs/physics.md §3; Munjiza 2004, ch. 4).
 //!
 //! Kinematics: F = [x1−x0, x2−x0]·[X1−X0, X2−X0]⁻¹, the inverse initial edge matrix is
 //! precomputed per triangle. Green–Lagrange strain E = ½(FᵀF − I), Saint-Venant–Kirchhoff

@@ -39,7 +39,9 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
          intraphase_mode_i,intraphase_mode_ii,intraphase_mixed,\
          homophase_mode_i,homophase_mode_ii,homophase_mixed,\
          interphase_mode_i,interphase_mode_ii,interphase_mixed,cracks_total,\
-         wall_s,stopped_because,worker\n",
+         wall_s,stopped_because,worker,steps,time_step_s,added_mass_fraction,\
+         external_j,strain_j,kinetic_j,damping_j,fracture_j,friction_j,contact_j,\
+         energy_balance_error\n",
     );
     for r in rows {
         let _ = write!(out, "{},{}", r.job, r.point);
@@ -52,7 +54,7 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
         let c = &r.cracks;
         let _ = writeln!(
             out,
-            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.seed,
             r.realization,
             r.attempt,
@@ -75,6 +77,17 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
             r.wall_s,
             csv_field(&r.stopped_because),
             csv_field(r.worker.as_deref().unwrap_or("")),
+            r.steps,
+            r.time_step_s,
+            r.added_mass_fraction,
+            r.energy.external_j,
+            r.energy.strain_j,
+            r.energy.kinetic_j,
+            r.energy.damping_j,
+            r.energy.fracture_j,
+            r.energy.friction_j,
+            r.energy.contact_j,
+            r.energy_balance_error,
         );
     }
     out

@@ -68,6 +68,17 @@ pub struct ResultRow {
     pub cracks: CrackRow,
     /// Wall time of the realization, s.
     pub wall_s: f64,
+    /// Explicit steps taken.
+    pub steps: i64,
+    /// The time step, s.
+    pub time_step_s: f64,
+    /// Mass added by selective mass scaling, as a fraction of the specimen's mass.
+    pub added_mass_fraction: f64,
+    /// The run's energy budget at its end, J (`balance_error` is a fraction of the work put in).
+    pub energy: grainfrac_core::summary::EnergyBudget,
+    /// The energy balance error at the end of the run (a fraction; the same as
+    /// `energy.balance_error`, kept flat for tables and CSV readers).
+    pub energy_balance_error: f64,
     /// Why the run stopped.
     pub stopped_because: String,
     /// Worker that ran it.
@@ -129,7 +140,11 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 r.crack_initiation_mpa, r.crack_damage_mpa, r.wall_s, r.stopped_because, r.worker,
                 r.intraphase_mode_i, r.intraphase_mode_ii, r.intraphase_mixed,
                 r.homophase_mode_i, r.homophase_mode_ii, r.homophase_mixed,
-                r.interphase_mode_i, r.interphase_mode_ii, r.interphase_mixed, r.id
+                r.interphase_mode_i, r.interphase_mode_ii, r.interphase_mixed, r.id,
+                r.steps, r.energy_balance_error,
+                json_extract(r.summary, '$.time_step_s'),
+                json_extract(r.summary, '$.added_mass_fraction'),
+                json_extract(r.summary, '$.energy')
          FROM results r JOIN points p ON p.id = r.point_id
          WHERE r.sweep_id = ?1 AND r.id > ?2 ORDER BY r.job_id",
     )
@@ -168,6 +183,18 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 stopped_because: r.get(13),
                 worker: r.get(14),
                 cracks: crack_row(r, 15),
+                steps: r.get(25),
+                energy_balance_error: r.get(26),
+                time_step_s: r.get::<Option<f64>, _>(27).unwrap_or(f64::NAN),
+                added_mass_fraction: r.get::<Option<f64>, _>(28).unwrap_or(0.0),
+                energy: r
+                    .get::<Option<&str>, _>(29)
+                    .map(serde_json::from_str)
+                    .transpose()
+                    .map_err(|e| {
+                        AppError::Internal(format!("result {} energy: {e}", r.get::<i64, _>(0)))
+                    })?
+                    .unwrap_or_default(),
             })
         })
         .collect()

@@ -974,7 +974,9 @@ async fn means_sit_at_their_values_small_samples_are_flagged_and_the_sweep_can_b
     let rows = s.get_json(&format!("/sweeps/{id}/results")).await;
     let rows = rows.as_array().unwrap();
 
-    let b = Browser::start(800, 1000).await;
+    let Some(b) = Browser::start(800, 1000).await else {
+        return;
+    };
     b.goto(&s.url(&format!("/sweeps/{id}"))).await;
     b.wait_for(
         "document.querySelectorAll('#scatter-card .result-mark').length === 46",

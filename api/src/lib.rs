@@ -59,7 +59,16 @@ impl JobState {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ClaimRequest {
-    /// A name for the worker (host and slot), shown in results and logs.
+    /// A name for the worker (host and slot), shown in results and logs: 1 to 200 characters,
+    /// not all whitespace (Unicode `White_Space`, as Rust's `char::is_whitespace`).
+    #[cfg_attr(
+        feature = "openapi",
+        schema(
+            min_length = 1,
+            max_length = 200,
+            pattern = r"[^\t\n\u000B\f\r \u0085\u00A0\u1680\u2000-\u200A\u2028\u2029\u202F\u205F\u3000]"
+        )
+    )]
     pub worker: String,
 }
 
@@ -117,9 +126,14 @@ pub struct ResultRequest {
     /// The realization's `curve.csv` text (header line first), if any.
     #[serde(default)]
     pub curve: Option<String>,
-    /// The realization's `specimen.svg` text (an SVG document: starts with `<svg` or `<?xml`),
-    /// if any; served back at `GET /api/v1/sweeps/{id}/jobs/{job}/specimen.svg`.
+    /// The realization's `specimen.svg` text (an SVG document: after any ASCII whitespace it
+    /// starts with `<svg`, or with `<?xml` and has an `<svg` element later), if any; served back
+    /// at `GET /api/v1/sweeps/{id}/jobs/{job}/specimen.svg`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(
+        feature = "openapi",
+        schema(pattern = r"^[\t\n\f\r ]*(<svg|<\?xml[\s\S]*<svg)")
+    )]
     pub specimen_svg: Option<String>,
 }
 
@@ -220,16 +234,29 @@ pub struct Axis {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SweepRequest {
-    /// A name for people.
+    /// A name for people: 1 to 200 characters, not all whitespace (Unicode `White_Space`, as
+    /// Rust's `char::is_whitespace`).
+    #[cfg_attr(
+        feature = "openapi",
+        schema(
+            min_length = 1,
+            max_length = 200,
+            pattern = r"[^\t\n\u000B\f\r \u0085\u00A0\u1680\u2000-\u200A\u2028\u2029\u202F\u205F\u3000]"
+        )
+    )]
     pub name: String,
-    /// The base scene (validated exactly as the CLI validates a scene file).
+    /// The base scene, a JSON object (validated exactly as the CLI validates a scene file).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub scene: serde_json::Value,
     /// Axes; none means a single point (the base scene).
     #[serde(default)]
     pub axes: Vec<Axis>,
     /// Monte Carlo realizations per point (realization indices 0..realizations).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1))]
     pub realizations: u32,
-    /// Seed of every job's scene; shared by all points (common random numbers).
+    /// Seed of every job's scene; shared by all points (common random numbers); at most
+    /// 2^63 − 1.
+    #[cfg_attr(feature = "openapi", schema(maximum = 9_223_372_036_854_775_807_u64))]
     pub seed: u64,
     /// Higher runs first (default 0).
     #[serde(default)]

@@ -17,11 +17,12 @@ pub struct Config {
     /// Address to listen on. Anything but loopback needs both tokens.
     #[arg(long, env = "GRAINFRAC_LISTEN", default_value = "127.0.0.1:8080")]
     pub listen: SocketAddr,
-    /// Bearer token required on every `/api/v1/sweeps` request (submit, read, cancel).
-    #[arg(long, env = "GRAINFRAC_SUBMITTER_TOKEN", hide_env_values = true)]
+    /// Bearer token required on every `/api/v1/sweeps` request (submit, read, cancel). Must not
+    /// be empty.
+    #[arg(long, env = "GRAINFRAC_SUBMITTER_TOKEN", hide_env_values = true, value_parser = non_empty_token)]
     pub submitter_token: Option<String>,
-    /// Bearer token required on every `/api/v1/jobs` request (the workers).
-    #[arg(long, env = "GRAINFRAC_WORKER_TOKEN", hide_env_values = true)]
+    /// Bearer token required on every `/api/v1/jobs` request (the workers). Must not be empty.
+    #[arg(long, env = "GRAINFRAC_WORKER_TOKEN", hide_env_values = true, value_parser = non_empty_token)]
     pub worker_token: Option<String>,
     /// Lease length in seconds granted by a claim or heartbeat.
     #[arg(long, env = "GRAINFRAC_LEASE_S", default_value_t = 60.0)]
@@ -58,7 +59,34 @@ pub struct Config {
     pub exit_when_done: bool,
 }
 
+/// A token given on the command line or in the environment: surrounding whitespace dropped,
+/// empty refused (an empty token would be no protection at all).
+fn non_empty_token(s: &str) -> Result<String, String> {
+    let t = s.trim();
+    if t.is_empty() {
+        Err("a token must not be empty (leave the option out on a loopback address)".into())
+    } else {
+        Ok(t.to_string())
+    }
+}
+
+/// A configured token, `None` when absent or blank: a blank token protects nothing and counts
+/// as missing.
+pub fn effective_token(token: Option<&str>) -> Option<&str> {
+    token.map(str::trim).filter(|t| !t.is_empty())
+}
+
 impl Config {
+    /// The submitter token, `None` when absent or blank.
+    pub fn submitter_token(&self) -> Option<&str> {
+        effective_token(self.submitter_token.as_deref())
+    }
+
+    /// The worker token, `None` when absent or blank.
+    pub fn worker_token(&self) -> Option<&str> {
+        effective_token(self.worker_token.as_deref())
+    }
+
     /// A configuration with every default and the database at `db` (for tests and embedding).
     pub fn with_db(db: impl Into<PathBuf>) -> Config {
         let mut c = Config::parse_from(["grainfrac-server"]);

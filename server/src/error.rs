@@ -21,7 +21,7 @@ pub enum AppError {
         /// What is wrong.
         message: String,
     },
-    /// 400 for bad query parameters and other malformed requests without a field path.
+    /// 400 for malformed requests without a field or parameter to name.
     #[error("{0}")]
     BadRequest(String),
     /// 401: missing or wrong bearer token.
@@ -41,6 +41,9 @@ pub enum AppError {
     /// 413.
     #[error("{0}")]
     TooLarge(String),
+    /// 405: the path exists, the method does not.
+    #[error("{0}")]
+    MethodNotAllowed(String),
     /// 500 from the database.
     #[error("database error: {0}")]
     Db(#[from] sqlx::Error),
@@ -74,6 +77,9 @@ impl AppError {
             AppError::NotFound(_) => (StatusCode::NOT_FOUND, "not_found", None),
             AppError::Conflict { code, .. } => (StatusCode::CONFLICT, code, None),
             AppError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "body_too_large", None),
+            AppError::MethodNotAllowed(_) => {
+                (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed", None)
+            }
             AppError::Db(_) | AppError::Internal(_) => {
                 (StatusCode::INTERNAL_SERVER_ERROR, "internal", None)
             }

@@ -144,9 +144,16 @@ enum Kind {
 
 /// Validate the base scene: the full scene value (every default filled in) or the CLI's error.
 pub fn base_scene(scene: &Value) -> Result<Value, AppError> {
-    Scene::from_value(scene)
-        .map(|s| s.to_value())
-        .map_err(|e| AppError::invalid("invalid_scene", e.field, e.message))
+    Scene::from_value(scene).map(|s| s.to_value()).map_err(|e| {
+        // The scene's own field path, as the CLI names it; the whole scene (not an object)
+        // is `scene`.
+        let field = if e.field.is_empty() {
+            "scene".to_string()
+        } else {
+            e.field
+        };
+        AppError::invalid("invalid_scene", field, e.message)
+    })
 }
 
 /// Check that `value` at `path` makes a valid scene on its own; the scene's message otherwise.

@@ -1,12 +1,19 @@
-//! `ApiJson<T>`: a JSON body extractor whose errors name the offending field.
+//! Extractors whose errors are the API's envelope and name the offending field.
 //!
-//! axum's own `Json` reports errors as plain text; clients of this API get
-//! `{"error": {"code", "message", "field"}}` instead: 400 when the body is not JSON, 422 when a
-//! field is wrong, missing or unknown (with its dotted path), 413 past the body size limit.
+//! axum's own `Json`, `Path` and `Query` report errors as plain text; clients of this API get
+//! `{"error": {"code", "message", "field"}}` instead:
+//! - [`ApiJson`]: 400 when the body is not JSON, 422 when a field is wrong, missing or unknown
+//!   (with its dotted path), 413 past the body size limit;
+//! - [`ApiPath`]: 422 naming the path parameter that does not parse (`/sweeps/abc`, an id past
+//!   `i64`);
+//! - [`ApiQuery`]: 422 naming the query parameter when the query string does not deserialize.
 
 use axum::body::Bytes;
-use axum::extract::{FromRequest, Request};
+use axum::extract::path::ErrorKind;
+use axum::extract::rejection::PathRejection;
+use axum::extract::{FromRequest, FromRequestParts, RawPathParams, Request};
 use axum::http::StatusCode;
+use axum::http::request::Parts;
 use serde::de::DeserializeOwned;
 
 use crate::error::AppError;
@@ -32,6 +39,107 @@ where
         })?;
         parse_json(&bytes).map(ApiJson)
     }
+}
+
+/// Path parameters of type `T` (an integer, or a tuple of them for several).
+#[derive(Debug, Clone)]
+pub struct ApiPath<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiPath<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned + Send,
+{
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        match axum::extract::Path::<T>::from_request_parts(parts, state).await {
+            Ok(axum::extract::Path(v)) => Ok(ApiPath(v)),
+            Err(PathRejection::FailedToDeserializePathParams(e)) => {
+                // A tuple reports the index of the parameter; name it from the matched route.
+                let names: Vec<String> = RawPathParams::from_request_parts(parts, state)
+                    .await
+                    .map(|raw| raw.iter().map(|(k, _)| k.to_string()).collect())
+                    .unwrap_or_default();
+                Err(path_error(e.into_kind(), &names))
+            }
+            Err(other) => Err(AppError::Internal(format!("path parameters: {other}"))),
+        }
+    }
+}
+
+/// The 422 of a path parameter that does not parse; `names` are the route's parameter names.
+fn path_error(kind: ErrorKind, names: &[String]) -> AppError {
+    let (field, value, expected) = match kind {
+        ErrorKind::ParseErrorAtKey {
+            key,
+            value,
+            expected_type,
+        } => (key, value, expected_type),
+        ErrorKind::ParseErrorAtIndex {
+            index,
+            value,
+            expected_type,
+        } => (
+            names.get(index).cloned().unwrap_or_else(|| "path".into()),
+            value,
+            expected_type,
+        ),
+        ErrorKind::ParseError {
+            value,
+            expected_type,
+        } => (
+            names.first().cloned().unwrap_or_else(|| "path".into()),
+            value,
+            expected_type,
+        ),
+        ErrorKind::InvalidUtf8InPathParam { key } => {
+            return AppError::invalid("invalid_value", key, "not UTF-8 once percent-decoded");
+        }
+        other => return AppError::BadRequest(format!("invalid URL: {other}")),
+    };
+    let what = if expected.starts_with('i') || expected.starts_with('u') {
+        format!("an integer ({expected})")
+    } else {
+        expected.to_string()
+    };
+    AppError::invalid("invalid_value", field, format!("{value:?} is not {what}"))
+}
+
+/// Query parameters of type `T`. Values are checked by the handler (naming the parameter); a
+/// query string that does not deserialize at all (a parameter given twice) is a 422 too, naming
+/// the parameter when serde does (else field `query`).
+#[derive(Debug, Clone)]
+pub struct ApiQuery<T>(pub T);
+
+impl<S, T> FromRequestParts<S> for ApiQuery<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
+        match axum::extract::Query::<T>::from_request_parts(parts, state).await {
+            Ok(axum::extract::Query(v)) => Ok(ApiQuery(v)),
+            Err(e) => {
+                let text = e.body_text();
+                let message = text
+                    .strip_prefix("Failed to deserialize query string: ")
+                    .unwrap_or(&text)
+                    .to_string();
+                let field = named_field(&message).unwrap_or_else(|| "query".into());
+                Err(AppError::invalid("invalid_value", field, message))
+            }
+        }
+    }
+}
+
+/// The field a serde message names (`duplicate field `state``).
+fn named_field(message: &str) -> Option<String> {
+    let start = message.find("field `")? + "field `".len();
+    let rest = &message[start..];
+    rest.split('`').next().map(str::to_string)
 }
 
 /// Parse `bytes` as `T`, mapping errors to 400 (not JSON) or 422 (naming the field).

@@ -51,10 +51,10 @@ pub use state::AppState;
 /// Why the server would not start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    /// Listening beyond loopback without tokens.
+    /// Listening beyond loopback without tokens (or with an empty one).
     #[error(
         "refusing to listen on {0} without authentication: set --submitter-token and \
-         --worker-token (or GRAINFRAC_SUBMITTER_TOKEN / GRAINFRAC_WORKER_TOKEN), or listen on \
+         --worker-token to non-empty tokens (or GRAINFRAC_SUBMITTER_TOKEN / GRAINFRAC_WORKER_TOKEN), or listen on \
          127.0.0.1"
     )]
     Unprotected(std::net::SocketAddr),
@@ -74,11 +74,11 @@ pub enum StartError {
 /// Build the application router over `state`.
 pub fn router(state: AppState, config: &Config) -> Router {
     let submitter = auth::Required {
-        token: config.submitter_token.clone(),
+        token: config.submitter_token().map(str::to_string),
         who: "submitter",
     };
     let worker = auth::Required {
-        token: config.worker_token.clone(),
+        token: config.worker_token().map(str::to_string),
         who: "worker",
     };
     let api = Router::new()
@@ -102,6 +102,9 @@ pub fn router(state: AppState, config: &Config) -> Router {
         .merge(routes::ops::routes())
         .merge(dashboard::routes())
         .fallback(routes::ops::not_found)
+        // After every route: axum's 405 is an empty body; this one is the JSON envelope (the
+        // method router still adds `Allow`).
+        .method_not_allowed_fallback(routes::ops::method_not_allowed)
         .layer(DefaultBodyLimit::max(config.max_body_bytes))
         .layer(
             tower_http::trace::TraceLayer::new_for_http().make_span_with(
@@ -122,7 +125,7 @@ pub async fn serve(
 ) -> Result<(), StartError> {
     let addr = listener.local_addr()?;
     if !addr.ip().is_loopback()
-        && (config.submitter_token.is_none() || config.worker_token.is_none())
+        && (config.submitter_token().is_none() || config.worker_token().is_none())
     {
         return Err(StartError::Unprotected(addr));
     }

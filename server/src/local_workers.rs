@@ -60,7 +60,7 @@ pub fn start(config: &Config, addr: SocketAddr) -> Embedded {
     let workers = (config.local_workers > 0).then(|| {
         let n = config.local_workers as usize;
         let mut c = PullConfig::new(url.clone());
-        c.token = config.worker_token.clone();
+        c.token = config.worker_token().map(str::to_string);
         c.concurrency = n;
         c.threads_per_job = (available_cores() / n).max(1);
         c.name = format!("local-{}", std::process::id());
@@ -76,7 +76,7 @@ pub fn start(config: &Config, addr: SocketAddr) -> Embedded {
         (shutdown, task)
     });
     let demo = config.submit.clone().map(|file| {
-        let token = config.submitter_token.clone();
+        let token = config.submitter_token().map(str::to_string);
         let exit = config.exit_when_done;
         tokio::spawn(async move {
             if let Err(e) = submit_and_watch(&url, token, &file, exit).await {

@@ -293,6 +293,172 @@ async fn without_tokens_the_server_refuses_non_loopback_addresses() {
     );
 }
 
+/// One error envelope: what axum would answer in text/plain (a path parameter that does not
+/// parse, a method the path lacks, a query string it cannot read) is the JSON envelope, and
+/// query parameters are named like fields.
+#[tokio::test]
+async fn every_error_is_the_json_envelope_naming_the_parameter() {
+    let s = TestServer::start(|_| {}).await;
+    let id = s.submit(&sweep_body(&[4.0], 1)).await["id"]
+        .as_i64()
+        .unwrap();
+    async fn json_error(r: reqwest::Response, status: u16) -> Value {
+        let ct = r.headers()[reqwest::header::CONTENT_TYPE].clone();
+        assert_eq!(ct, "application/json", "{ct:?}");
+        error_of(r, status).await
+    }
+
+    // Path parameters that are not integers, or past i64.
+    for (path, field) in [
+        ("/sweeps/abc".to_string(), "id"),
+        ("/sweeps/9223372036854775808".to_string(), "id"),
+        ("/sweeps/abc/jobs".to_string(), "id"),
+        ("/sweeps/1.5/stats".to_string(), "id"),
+        (format!("/sweeps/{id}/jobs/x/curve"), "job"),
+        ("/sweeps/x/jobs/1/specimen.svg".to_string(), "id"),
+        (
+            format!("/sweeps/{id}/jobs/99999999999999999999/specimen.svg"),
+            "job",
+        ),
+    ] {
+        let e = json_error(s.get(&path).await, 422).await;
+        assert_eq!(e["code"], "invalid_value", "{path}: {e}");
+        assert_eq!(e["field"], field, "{path}: {e}");
+    }
+    let e = json_error(s.get("/sweeps/%FF").await, 422).await;
+    assert_eq!(e["field"], "id");
+    let e = json_error(s.post("/sweeps/abc/cancel", &json!({})).await, 422).await;
+    assert_eq!(e["field"], "id");
+    let e = json_error(
+        s.post("/jobs/abc/heartbeat", &json!({"lease_token": "t"}))
+            .await,
+        422,
+    )
+    .await;
+    assert_eq!(e["field"], "job");
+
+    // Query parameters: a bad state or format is a 422 naming it, as `since` is.
+    for (query, field) in [
+        (format!("/sweeps/{id}/jobs?state=done"), "state"),
+        (format!("/sweeps/{id}/jobs?state="), "state"),
+        (
+            format!("/sweeps/{id}/jobs?state=queued&state=running"),
+            "state",
+        ),
+        (format!("/sweeps/{id}/results?format=xml"), "format"),
+        (format!("/sweeps/{id}/results?since=-1"), "since"),
+        (format!("/sweeps/{id}/jobs/1/curve?format=null"), "format"),
+    ] {
+        let e = json_error(s.get(&query).await, 422).await;
+        assert_eq!(e["code"], "invalid_value", "{query}: {e}");
+        assert_eq!(e["field"], field, "{query}: {e}");
+        assert!(e["message"].as_str().unwrap().len() > 5, "{e}");
+    }
+    // The good values still work.
+    assert_eq!(
+        s.get(&format!("/sweeps/{id}/jobs?state=queued"))
+            .await
+            .status(),
+        200
+    );
+    assert_eq!(
+        s.get(&format!("/sweeps/{id}/results?format=csv"))
+            .await
+            .status(),
+        200
+    );
+
+    // 405 is JSON too, and still lists the allowed methods.
+    let r = s
+        .http
+        .delete(s.url(&format!("/api/v1/sweeps/{id}")))
+        .send()
+        .await
+        .unwrap();
+    let allow = r.headers()[reqwest::header::ALLOW]
+        .to_str()
+        .unwrap()
+        .to_string();
+    assert!(allow.contains("GET"), "{allow}");
+    let e = json_error(r, 405).await;
+    assert_eq!(e["code"], "method_not_allowed");
+    let r = s
+        .http
+        .get(s.url("/api/v1/jobs/claim"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(json_error(r, 405).await["code"], "method_not_allowed");
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn the_bearer_scheme_is_case_insensitive() {
+    let s = TestServer::start(|c| {
+        c.submitter_token = Some("sub-secret".into());
+        c.worker_token = Some("work-secret".into());
+    })
+    .await;
+    for scheme in ["Bearer", "bearer", "BEARER"] {
+        let r = s
+            .http
+            .get(s.url("/api/v1/sweeps"))
+            .header("Authorization", format!("{scheme} sub-secret"))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200, "{scheme}");
+    }
+    for bad in [
+        "Basic sub-secret",
+        "bearer",
+        "bearer ",
+        "bearer work-secret",
+    ] {
+        let r = s
+            .http
+            .get(s.url("/api/v1/sweeps"))
+            .header("Authorization", bad)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(error_of(r, 401).await["code"], "unauthorized", "{bad}");
+    }
+    s.stop().await;
+}
+
+#[tokio::test]
+async fn empty_tokens_are_refused_like_missing_ones() {
+    use clap::Parser;
+    // On the command line or in the environment: refused before anything starts.
+    for flag in ["--submitter-token", "--worker-token"] {
+        for value in ["", "  "] {
+            let err = grainfrac_server::Config::try_parse_from(["grainfrac-server", flag, value])
+                .unwrap_err();
+            assert!(
+                err.to_string().contains("must not be empty"),
+                "{flag} {value:?}: {err}"
+            );
+        }
+    }
+    // Set in code (embedding): an empty token counts as none, so a non-loopback address is
+    // refused exactly as without tokens.
+    for (sub, work) in [("", "w"), ("s", ""), (" ", " ")] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = grainfrac_server::Config::with_db(dir.path().join("x.sqlite"));
+        config.submitter_token = Some(sub.into());
+        config.worker_token = Some(work.into());
+        let listener = tokio::net::TcpListener::bind("0.0.0.0:0").await.unwrap();
+        let err = grainfrac_server::serve(config, listener, async {})
+            .await
+            .unwrap_err();
+        assert!(
+            matches!(err, grainfrac_server::StartError::Unprotected(_)),
+            "{sub:?} {work:?}: {err}"
+        );
+    }
+}
+
 #[tokio::test]
 async fn sampled_axes_expand_deterministically() {
     let s = TestServer::start(|_| {}).await;

@@ -1,6 +1,6 @@
 //! Worker endpoints: claim, heartbeat, result, fail (`/api/v1/jobs`).
 
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::post;
@@ -15,7 +15,7 @@ use axum::http::header::CONTENT_TYPE;
 
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
-use crate::extract::ApiJson;
+use crate::extract::{ApiJson, ApiPath};
 use crate::queue::{self, Completed, Refusal};
 use crate::scene_template::SceneTemplate;
 use crate::state::AppState;
@@ -53,15 +53,18 @@ fn lease_s(state: &AppState) -> f64 {
 /// Lease the next job, or 204 when there is nothing to do.
 #[utoipa::path(post, path = "/api/v1/jobs/claim", tag = "workers",
     request_body = ClaimRequest,
+    security(("worker" = [])),
     responses((status = 200, description = "a lease", body = ClaimResponse), (status = 204, description = "nothing to do"),
+              (status = 400, description = "malformed JSON", body = ErrorBody),
               (status = 401, description = "missing or wrong worker token", body = ErrorBody),
-              (status = 422, description = "invalid worker name", body = ErrorBody)))]
+              (status = 413, description = "body larger than the server's limit", body = ErrorBody),
+              (status = 422, description = "invalid worker name, or a wrong or unknown field", body = ErrorBody)))]
 #[tracing::instrument(name = "claim", skip_all, fields(worker = %req.worker, job, sweep))]
 pub async fn claim(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<ClaimRequest>,
 ) -> AppResult<Response> {
-    if req.worker.trim().is_empty() || req.worker.len() > 200 {
+    if req.worker.trim().is_empty() || req.worker.chars().count() > 200 {
         return Err(AppError::invalid(
             "invalid_field",
             "worker",
@@ -132,13 +135,18 @@ fn claim_body(
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/heartbeat", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
     request_body = HeartbeatRequest,
+    security(("worker" = [])),
     responses((status = 200, description = "the lease, extended", body = HeartbeatResponse),
+              (status = 400, description = "malformed JSON", body = ErrorBody),
+              (status = 401, description = "missing or wrong worker token", body = ErrorBody),
+              (status = 404, description = "no such job", body = ErrorBody),
               (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
-              (status = 404, description = "no such job", body = ErrorBody)))]
+              (status = 413, description = "body larger than the server's limit", body = ErrorBody),
+              (status = 422, description = "job is not an integer, or a wrong, missing or unknown field", body = ErrorBody)))]
 #[tracing::instrument(name = "heartbeat", skip_all, fields(job))]
 pub async fn heartbeat(
     State(state): State<AppState>,
-    Path(job): Path<i64>,
+    ApiPath(job): ApiPath<i64>,
     ApiJson(req): ApiJson<HeartbeatRequest>,
 ) -> AppResult<Json<HeartbeatResponse>> {
     tracing::Span::current().record("job", job);
@@ -169,14 +177,18 @@ pub async fn heartbeat(
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/result", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
     request_body = ResultRequest,
+    security(("worker" = [])),
     responses((status = 200, description = "stored, or a repeat of this lease's stored result", body = ResultResponse),
+              (status = 400, description = "malformed JSON", body = ErrorBody),
+              (status = 401, description = "missing or wrong worker token", body = ErrorBody),
+              (status = 404, description = "no such job", body = ErrorBody),
               (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
               (status = 413, description = "body larger than the server's limit", body = ErrorBody),
-              (status = 422, description = "summary does not belong to this job, or a field is invalid", body = ErrorBody)))]
+              (status = 422, description = "job is not an integer, the summary does not belong to this job, or a field is invalid", body = ErrorBody)))]
 #[tracing::instrument(name = "result", skip_all, fields(job))]
 pub async fn result(
     State(state): State<AppState>,
-    Path(job): Path<i64>,
+    ApiPath(job): ApiPath<i64>,
     ApiJson(req): ApiJson<ResultRequest>,
 ) -> AppResult<Json<ResultResponse>> {
     tracing::Span::current().record("job", job);
@@ -231,9 +243,10 @@ pub async fn result(
 }
 
 /// A posted `specimen_svg` must be an SVG document: `<svg …` or `<?xml …` (then with an
-/// `<svg` element), leading whitespace allowed. It is served back as `image/svg+xml`.
+/// `<svg` element), leading ASCII whitespace allowed (exactly the pattern of the document's
+/// `ResultRequest.specimen_svg`). It is served back as `image/svg+xml`.
 fn check_specimen_svg(svg: &str) -> AppResult<()> {
-    let head = svg.trim_start();
+    let head = svg.trim_start_matches(['\t', '\n', '\x0C', '\r', ' ']);
     let is_svg = head.starts_with("<svg") || (head.starts_with("<?xml") && head.contains("<svg"));
     if is_svg {
         Ok(())
@@ -250,12 +263,18 @@ fn check_specimen_svg(svg: &str) -> AppResult<()> {
 #[utoipa::path(post, path = "/api/v1/jobs/{job}/fail", tag = "workers",
     params(("job" = i64, Path, description = "job id")),
     request_body = FailRequest,
+    security(("worker" = [])),
     responses((status = 200, description = "the job's new state", body = FailResponse),
-              (status = 409, description = "lease lost", body = ErrorBody)))]
+              (status = 400, description = "malformed JSON", body = ErrorBody),
+              (status = 401, description = "missing or wrong worker token", body = ErrorBody),
+              (status = 404, description = "no such job", body = ErrorBody),
+              (status = 409, description = "lease lost or sweep cancelled", body = ErrorBody),
+              (status = 413, description = "body larger than the server's limit", body = ErrorBody),
+              (status = 422, description = "job is not an integer, or a wrong, missing or unknown field", body = ErrorBody)))]
 #[tracing::instrument(name = "fail", skip_all, fields(job))]
 pub async fn fail(
     State(state): State<AppState>,
-    Path(job): Path<i64>,
+    ApiPath(job): ApiPath<i64>,
     ApiJson(req): ApiJson<FailRequest>,
 ) -> AppResult<Json<FailResponse>> {
     tracing::Span::current().record("job", job);

@@ -43,7 +43,7 @@ pub fn api_routes() -> Router<AppState> {
         healthz, metrics,
     ),
     components(schemas(
-        crate::stats::StatsResponse, crate::results::ResultRow,
+        crate::stats::StatsResponse, crate::results::ResultRow, crate::routes::results::Format,
         api::ClaimRequest, api::ClaimResponse, api::HeartbeatRequest, api::HeartbeatResponse,
         api::ResultRequest, api::ResultResponse, api::FailRequest, api::FailResponse,
         api::SweepRequest, api::SweepCreated, api::SweepStatus, api::StateCounts, api::Axis,
@@ -55,17 +55,36 @@ pub fn api_routes() -> Router<AppState> {
 )]
 pub struct ApiDoc;
 
-/// Adds the bearer-token security scheme.
+/// Adds the two bearer-token security schemes: `submitter` (sweeps, results, statistics) and
+/// `worker` (the job queue). A server started without a token leaves its routes open.
 struct BearerAuth;
 
 impl utoipa::Modify for BearerAuth {
     fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
         use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
         let components = openapi.components.get_or_insert_with(Default::default);
-        components.add_security_scheme(
-            "bearer",
-            SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
-        );
+        for (name, what) in [
+            (
+                "submitter",
+                "`Authorization: Bearer <submitter token>` (--submitter-token): every \
+                 /api/v1/sweeps request",
+            ),
+            (
+                "worker",
+                "`Authorization: Bearer <worker token>` (--worker-token): every /api/v1/jobs \
+                 request",
+            ),
+        ] {
+            components.add_security_scheme(
+                name,
+                SecurityScheme::Http(
+                    HttpBuilder::new()
+                        .scheme(HttpAuthScheme::Bearer)
+                        .description(Some(what))
+                        .build(),
+                ),
+            );
+        }
     }
 }
 
@@ -162,6 +181,11 @@ pub async fn metrics(State(state): State<AppState>) -> AppResult<Response> {
         m.lease_expiries.load(Ordering::Relaxed)
     );
     Ok(([(CONTENT_TYPE, "text/plain; version=0.0.4")], out).into_response())
+}
+
+/// JSON 405 for a known path with a method it does not have (`Allow` lists those it has).
+pub async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) -> AppError {
+    AppError::MethodNotAllowed(format!("{} does not answer {method}", uri.path()))
 }
 
 /// JSON 404 for unknown routes.

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use axum::extract::{Path, Query, State};
+use axum::extract::State;
 use axum::http::header::{CACHE_CONTROL, CONTENT_SECURITY_POLICY, CONTENT_TYPE};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
@@ -12,9 +12,11 @@ use serde::Deserialize;
 
 use crate::csv::to_csv;
 use crate::error::{AppError, AppResult};
+use crate::extract::{ApiPath, ApiQuery};
 use crate::results::{ResultRow, load_rows_since, sweep_axes};
 use crate::state::AppState;
 use crate::stats::StatsResponse;
+use grainfrac_api::ErrorBody;
 
 /// The result routes.
 pub fn routes() -> Router<AppState> {
@@ -25,21 +27,36 @@ pub fn routes() -> Router<AppState> {
         .route("/sweeps/{id}/jobs/{job}/specimen.svg", get(specimen))
 }
 
-/// `?format=json|csv`.
+/// The two formats of the export and the curve (`?format=`), for the document; the handlers
+/// read the parameter as text so that a wrong value is a 422 naming `format`.
+#[derive(Debug, Clone, Copy, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// JSON.
+    Json,
+    /// CSV (`text/csv`).
+    Csv,
+}
+
+/// `?format=csv|json` of the curve.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct FormatQuery {
-    /// `json` (default) or `csv`.
+    /// `csv` (default) or `json`; anything else is a 422 naming `format`.
+    #[param(value_type = Format, required = false)]
     pub format: Option<String>,
 }
 
 /// `?format=json|csv&since=S` of the export.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct ResultsQuery {
-    /// `json` (default) or `csv`.
+    /// `json` (default) or `csv`; anything else is a 422 naming `format`.
+    #[param(value_type = Format, required = false)]
     pub format: Option<String>,
     /// Only rows stored after the row whose `seq` is S (a non-negative integer; 0 or absent:
     /// every row). Poll with the largest `seq` seen so far to get just the new rows.
-    #[param(value_type = Option<i64>, minimum = 0)]
+    #[param(value_type = i64, required = false, minimum = 0)]
     pub since: Option<String>,
 }
 
@@ -64,13 +81,18 @@ impl ResultsQuery {
     }
 }
 
-fn want_csv(format: Option<&str>) -> AppResult<bool> {
-    match format {
-        None | Some("json") => Ok(false),
+/// `?format=`: whether CSV was asked for (`default` when absent); a 422 naming `format` for
+/// anything but `json` and `csv`.
+fn want_csv(format: Option<&str>, default: Format) -> AppResult<bool> {
+    match format.map(str::trim) {
+        None => Ok(matches!(default, Format::Csv)),
+        Some("json") => Ok(false),
         Some("csv") => Ok(true),
-        Some(other) => Err(AppError::BadRequest(format!(
-            "format: unknown format {other:?}, expected json or csv"
-        ))),
+        Some(other) => Err(AppError::invalid(
+            "invalid_value",
+            "format",
+            format!("unknown format {other:?}, expected json or csv"),
+        )),
     }
 }
 
@@ -78,16 +100,19 @@ fn want_csv(format: Option<&str>) -> AppResult<bool> {
 /// that sequence number.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/results", tag = "results",
     params(("id" = i64, Path, description = "sweep id"), ResultsQuery),
-    responses((status = 200, description = "rows as JSON or CSV", body = [ResultRow]),
-              (status = 404, description = "no such sweep"),
-              (status = 422, description = "since is not an integer >= 0")))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "rows as JSON, or as CSV with `format=csv` (a header line, then one line per row)",
+                  content((Vec<ResultRow> = "application/json"), (String = "text/csv"))),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such sweep", body = ErrorBody),
+              (status = 422, description = "id is not an integer, format is not json or csv, or since is not an integer >= 0 (naming the parameter)", body = ErrorBody)))]
 #[tracing::instrument(name = "results", skip(state, q))]
 pub async fn results(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
-    Query(q): Query<ResultsQuery>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<ResultsQuery>,
 ) -> AppResult<Response> {
-    let csv = want_csv(q.format.as_deref())?;
+    let csv = want_csv(q.format.as_deref(), Format::Json)?;
     let since = q.since()?;
     let axes = sweep_axes(&state.db.reader, id).await?;
     let rows = load_rows_since(&state.db.reader, id, since).await?;
@@ -106,11 +131,15 @@ pub async fn results(
 /// Cached per sweep until its next stored result.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/stats", tag = "results",
     params(("id" = i64, Path, description = "sweep id")),
-    responses((status = 200, body = StatsResponse), (status = 404, description = "no such sweep")))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "per-point statistics", body = StatsResponse),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such sweep", body = ErrorBody),
+              (status = 422, description = "id is not an integer", body = ErrorBody)))]
 #[tracing::instrument(name = "stats", skip(state))]
 pub async fn stats_handler(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> AppResult<Json<Arc<StatsResponse>>> {
     Ok(Json(state.cached_stats(id).await?))
 }
@@ -118,23 +147,19 @@ pub async fn stats_handler(
 /// The stored `curve.csv` of one realization (`?format=json`: `{column: [values]}`).
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/jobs/{job}/curve", tag = "results",
     params(("id" = i64, Path, description = "sweep id"), ("job" = i64, Path, description = "job id"), FormatQuery),
-    responses((status = 200, description = "curve.csv text, or JSON columns"),
-              (status = 404, description = "no such job in this sweep, or no curve stored")))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "curve.csv text, or with `format=json` an object of columns (`{column: [number or null]}`)",
+                  content((String = "text/csv"), (std::collections::HashMap<String, Vec<Option<f64>>> = "application/json"))),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such job in this sweep, or no curve stored", body = ErrorBody),
+              (status = 422, description = "id or job is not an integer, or format is not csv or json (naming the parameter)", body = ErrorBody)))]
 #[tracing::instrument(name = "curve", skip(state, q))]
 pub async fn curve(
     State(state): State<AppState>,
-    Path((id, job)): Path<(i64, i64)>,
-    Query(q): Query<FormatQuery>,
+    ApiPath((id, job)): ApiPath<(i64, i64)>,
+    ApiQuery(q): ApiQuery<FormatQuery>,
 ) -> AppResult<Response> {
-    let csv = match q.format.as_deref() {
-        None | Some("csv") => true,
-        Some("json") => false,
-        Some(other) => {
-            return Err(AppError::BadRequest(format!(
-                "format: unknown format {other:?}, expected csv or json"
-            )));
-        }
-    };
+    let csv = want_csv(q.format.as_deref(), Format::Csv)?;
     let curve: Option<Option<String>> =
         sqlx::query_scalar("SELECT curve FROM results WHERE sweep_id = ?1 AND job_id = ?2")
             .bind(id)
@@ -172,12 +197,15 @@ pub async fn curve(
 /// Content-Security-Policy that lets no script or outside resource run or load.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/jobs/{job}/specimen.svg", tag = "results",
     params(("id" = i64, Path, description = "sweep id"), ("job" = i64, Path, description = "job id")),
+    security(("submitter" = [])),
     responses((status = 200, description = "the specimen picture", content_type = "image/svg+xml", body = String),
-              (status = 404, description = "no such job in this sweep, or no picture stored")))]
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such job in this sweep, or no picture stored", body = ErrorBody),
+              (status = 422, description = "id or job is not an integer (naming the parameter)", body = ErrorBody)))]
 #[tracing::instrument(name = "specimen", skip(state))]
 pub async fn specimen(
     State(state): State<AppState>,
-    Path((id, job)): Path<(i64, i64)>,
+    ApiPath((id, job)): ApiPath<(i64, i64)>,
 ) -> AppResult<Response> {
     let svg: Option<String> = sqlx::query_scalar(
         "SELECT s.svg FROM specimens s JOIN jobs j ON j.id = s.job_id

@@ -1,7 +1,7 @@
 //! Sweeps: submission (axes × realizations expanded into jobs in one transaction), status,
 //! listing and cancellation (`/api/v1/sweeps`).
 
-use axum::extract::{Path, State};
+use axum::extract::State;
 use axum::http::StatusCode;
 use axum::routing::{get, post};
 use axum::{Json, Router};
@@ -11,7 +11,7 @@ use sqlx::SqlitePool;
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::expand::{self, MAX_JOBS};
-use crate::extract::ApiJson;
+use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::queue;
 use crate::state::AppState;
 
@@ -26,8 +26,11 @@ pub fn routes() -> Router<AppState> {
 
 /// `?state=` filter of the job listing.
 #[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct JobFilter {
-    /// Only jobs in this state (`queued`, `running`, `succeeded`, `failed`, `cancelled`).
+    /// Only jobs in this state (`queued`, `running`, `succeeded`, `failed`, `cancelled`);
+    /// anything else is a 422 naming `state`.
+    #[param(value_type = JobState, required = false)]
     pub state: Option<String>,
 }
 
@@ -59,19 +62,27 @@ pub struct JobInfo {
 /// The jobs of a sweep with their state, attempt and last error.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/jobs", tag = "sweeps",
     params(("id" = i64, Path, description = "sweep id"), JobFilter),
-    responses((status = 200, body = [JobInfo]), (status = 404, description = "no such sweep")))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "the sweep's jobs, by id", body = [JobInfo]),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such sweep", body = ErrorBody),
+              (status = 422, description = "id is not an integer, or state is not a job state (naming the parameter)", body = ErrorBody)))]
 #[tracing::instrument(name = "sweep_jobs", skip(state, filter))]
 pub async fn jobs(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
-    axum::extract::Query(filter): axum::extract::Query<JobFilter>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(filter): ApiQuery<JobFilter>,
 ) -> AppResult<Json<Vec<JobInfo>>> {
     if let Some(s) = filter.state.as_deref()
         && JobState::parse(s).is_none()
     {
-        return Err(AppError::BadRequest(format!(
-            "state: unknown state {s:?}, expected queued, running, succeeded, failed or cancelled"
-        )));
+        return Err(AppError::invalid(
+            "invalid_value",
+            "state",
+            format!(
+                "unknown state {s:?}, expected queued, running, succeeded, failed or cancelled"
+            ),
+        ));
     }
     let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?1")
         .bind(id)
@@ -123,16 +134,18 @@ pub async fn jobs(
 /// and all its jobs in one transaction.
 #[utoipa::path(post, path = "/api/v1/sweeps", tag = "sweeps",
     request_body = SweepRequest,
+    security(("submitter" = [])),
     responses((status = 201, description = "the sweep and its jobs are queued", body = SweepCreated),
               (status = 422, description = "invalid scene, unknown axis path or rejected value, naming the field", body = ErrorBody),
               (status = 400, description = "malformed JSON", body = ErrorBody),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
               (status = 413, description = "body too large", body = ErrorBody)))]
 #[tracing::instrument(name = "submit_sweep", skip_all, fields(sweep, name = %req.name))]
 pub async fn submit(
     State(state): State<AppState>,
     ApiJson(req): ApiJson<SweepRequest>,
 ) -> AppResult<(StatusCode, Json<SweepCreated>)> {
-    if req.name.trim().is_empty() || req.name.len() > 200 {
+    if req.name.trim().is_empty() || req.name.chars().count() > 200 {
         return Err(AppError::invalid(
             "invalid_field",
             "name",
@@ -360,7 +373,9 @@ pub async fn load_status(
 
 /// All sweeps, newest first.
 #[utoipa::path(get, path = "/api/v1/sweeps", tag = "sweeps",
-    responses((status = 200, description = "every sweep, newest first", body = [SweepStatus])))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "every sweep, newest first", body = [SweepStatus]),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody)))]
 pub async fn list(State(state): State<AppState>) -> AppResult<Json<Vec<SweepStatus>>> {
     let ids: Vec<(i64,)> = sqlx::query_as("SELECT id FROM sweeps ORDER BY id DESC")
         .fetch_all(&state.db.reader)
@@ -378,11 +393,15 @@ pub async fn list(State(state): State<AppState>) -> AppResult<Json<Vec<SweepStat
 /// One sweep's progress.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}", tag = "sweeps",
     params(("id" = i64, Path, description = "sweep id")),
-    responses((status = 200, body = SweepStatus), (status = 404, description = "no such sweep", body = ErrorBody)))]
+    security(("submitter" = [])),
+    responses((status = 200, description = "the sweep's progress", body = SweepStatus),
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such sweep", body = ErrorBody),
+              (status = 422, description = "id is not an integer", body = ErrorBody)))]
 #[tracing::instrument(name = "sweep_status", skip(state))]
 pub async fn status(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> AppResult<Json<SweepStatus>> {
     load_status(&state.db.reader, id, now_ms())
         .await?
@@ -393,12 +412,15 @@ pub async fn status(
 /// Cancel a sweep: queued jobs are cancelled now, running ones at their next heartbeat.
 #[utoipa::path(post, path = "/api/v1/sweeps/{id}/cancel", tag = "sweeps",
     params(("id" = i64, Path, description = "sweep id")),
+    security(("submitter" = [])),
     responses((status = 200, description = "the sweep after the cancel", body = SweepStatus),
-              (status = 404, description = "no such sweep", body = ErrorBody)))]
+              (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
+              (status = 404, description = "no such sweep", body = ErrorBody),
+              (status = 422, description = "id is not an integer", body = ErrorBody)))]
 #[tracing::instrument(name = "cancel_sweep", skip(state))]
 pub async fn cancel(
     State(state): State<AppState>,
-    Path(id): Path<i64>,
+    ApiPath(id): ApiPath<i64>,
 ) -> AppResult<Json<SweepStatus>> {
     let now = now_ms();
     let mut tx = state.db.begin_write().await?;

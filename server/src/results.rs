@@ -185,7 +185,7 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 cracks: crack_row(r, 15),
                 steps: r.get(25),
                 energy_balance_error: r.get(26),
-                time_step_s: r.get::<Option<f64>, _>(27).unwrap_or(f64::NAN),
+                time_step_s: r.get::<Option<f64>, _>(27).unwrap_or(0.0),
                 added_mass_fraction: r.get::<Option<f64>, _>(28).unwrap_or(0.0),
                 energy: r
                     .get::<Option<&str>, _>(29)

@@ -24,7 +24,7 @@ PYTHON_CLIENT_VERSION=0.29.1
 
 bin=$(readlink -f "${1:-target/debug/grainfrac-server}")
 [ -x "$bin" ] || { echo "no server binary at $bin: cargo build -p grainfrac-server" >&2; exit 2; }
-venv=${GRAINFRAC_OPENAPI_VENV:-$root/target/ci-venv}
+venv=$(realpath -m "${GRAINFRAC_OPENAPI_VENV:-$root/target/ci-venv}")
 seed=${SCHEMATHESIS_SEED:-20261218}
 examples=${SCHEMATHESIS_EXAMPLES:-20}
 

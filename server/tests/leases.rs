@@ -256,3 +256,53 @@ async fn a_result_for_the_wrong_realization_is_rejected() {
     assert_eq!(body["error"]["field"], "summary.realization");
     s.stop().await;
 }
+
+/// The `Grainfrac-Pending` header of a 204 claim; panics on any other answer.
+async fn pending_of_empty_claim(s: &TestServer) -> u64 {
+    let r = s.post("/jobs/claim", &json!({"worker": "probe"})).await;
+    assert_eq!(r.status(), 204);
+    r.headers()
+        .get("grainfrac-pending")
+        .expect("a 204 claim carries Grainfrac-Pending")
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[tokio::test]
+async fn an_empty_claim_counts_the_jobs_still_queued_backing_off_or_leased() {
+    // A 1 s lease; expired leases wait 30 s in their backoff.
+    let s = lease_of(1.0, 3, 30.0).await;
+    assert_eq!(pending_of_empty_claim(&s).await, 0, "no sweeps at all");
+    let doc = s.get_json("/openapi.json").await;
+    let header = &doc["paths"]["/api/v1/jobs/claim"]["post"]["responses"]["204"]["headers"]["Grainfrac-Pending"];
+    assert_eq!(header["schema"]["type"], "integer", "documented: {header}");
+    let id = s.submit(&sweep_body(&[4.0], 3)).await["id"]
+        .as_i64()
+        .unwrap();
+    let done = s.claim("w").await.unwrap();
+    assert_eq!(s.result(&done, 100.0).await.0, 200);
+    s.claim("w").await.unwrap();
+    s.claim("w").await.unwrap();
+    assert_eq!(
+        pending_of_empty_claim(&s).await,
+        2,
+        "two leased; the succeeded one is done"
+    );
+    // The holders die: their leases expire and the jobs wait in their backoff, still pending.
+    let t = std::time::Instant::now();
+    while s.counts(id).await["queued"] != 2 {
+        assert!(t.elapsed() < Duration::from_secs(10), "never reaped");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(pending_of_empty_claim(&s).await, 2, "backing off counts");
+    let r = s.post(&format!("/sweeps/{id}/cancel"), &json!({})).await;
+    assert_eq!(r.status(), 200);
+    assert_eq!(
+        pending_of_empty_claim(&s).await,
+        0,
+        "a cancelled sweep has nothing pending"
+    );
+    s.stop().await;
+}

@@ -95,12 +95,19 @@ pub struct PullArgs {
     /// Solver threads per job (default: the cores divided among the jobs, at least 1).
     #[arg(long, env = "GRAINFRAC_THREADS_PER_JOB")]
     pub threads_per_job: Option<usize>,
-    /// Exit 0 once the queue has stayed empty for --empty-wait-s instead of waiting for work.
+    /// Exit 0 once the queue has drained instead of waiting for work: nothing to lease and
+    /// nothing queued, backing off or leased by other workers for --empty-wait-s. While jobs are
+    /// leased elsewhere the worker stays, so a job requeued after its holder died is still run
+    /// (bounded by --max-idle-s).
     #[arg(long)]
     pub until_empty: bool,
-    /// With --until-empty: how long the queue must stay empty, seconds.
+    /// With --until-empty: how long the queue must stay drained, seconds.
     #[arg(long, env = "GRAINFRAC_EMPTY_WAIT_S", default_value_t = 5.0)]
     pub empty_wait_s: f64,
+    /// With --until-empty: seconds a slot may go without a job before it exits 0 anyway, even
+    /// though jobs are still leased by other workers or backing off (it logs how many).
+    #[arg(long, env = "GRAINFRAC_MAX_IDLE_S", default_value_t = 3600.0)]
+    pub max_idle_s: f64,
     /// Pause between claims while the queue is empty, seconds (jittered ±25 %).
     #[arg(long, env = "GRAINFRAC_POLL_S", default_value_t = 2.0)]
     pub poll_s: f64,

@@ -46,6 +46,22 @@ impl CallError {
     }
 }
 
+/// The answer to a claim.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Claimed {
+    /// A job to run.
+    Lease(Box<ClaimResponse>),
+    /// Nothing to lease now (204).
+    Empty {
+        /// Jobs the server still has queued (backing off included) or leased elsewhere, from
+        /// the `Grainfrac-Pending` header; `None` when the server did not send it.
+        pending: Option<u64>,
+    },
+}
+
+/// Header of a claim's 204 that counts the jobs not finished yet.
+pub const PENDING_HEADER: &str = "grainfrac-pending";
+
 /// An HTTP client bound to one server and token.
 #[derive(Debug, Clone)]
 pub struct Client {
@@ -122,8 +138,9 @@ impl Client {
             .map_err(|e| CallError::Unreachable(format!("bad response body: {}", error_chain(&e))))
     }
 
-    /// `POST /jobs/claim`: a lease, or `None` when there is nothing to do (204).
-    pub async fn claim(&self, worker: &str) -> Result<Option<ClaimResponse>, CallError> {
+    /// `POST /jobs/claim`: a lease, or [`Claimed::Empty`] with the server's pending count when
+    /// there is nothing to lease now (204).
+    pub async fn claim(&self, worker: &str) -> Result<Claimed, CallError> {
         let resp = self
             .post(
                 "/jobs/claim",
@@ -133,9 +150,16 @@ impl Client {
             )
             .await?;
         if resp.status() == StatusCode::NO_CONTENT {
-            return Ok(None);
+            let pending = resp
+                .headers()
+                .get(PENDING_HEADER)
+                .and_then(|v| v.to_str().ok())
+                .and_then(|v| v.trim().parse::<u64>().ok());
+            return Ok(Claimed::Empty { pending });
         }
-        Self::json(resp).await.map(Some)
+        Self::json(resp)
+            .await
+            .map(|lease| Claimed::Lease(Box::new(lease)))
     }
 
     /// `POST /jobs/{job}/heartbeat`.

@@ -21,7 +21,7 @@ use grainfrac_api::{ClaimResponse, FailRequest, ResultRequest};
 use tracing::Instrument;
 
 use crate::backoff::Backoff;
-use crate::client::{CallError, Client};
+use crate::client::{CallError, Claimed, Client};
 use crate::runner::{RunControl, RunOutput, Runner};
 use crate::shutdown::{Phase, Shutdown};
 
@@ -38,10 +38,17 @@ pub struct PullConfig {
     pub threads_per_job: usize,
     /// Worker name sent with claims; slots append `/N`.
     pub name: String,
-    /// Exit once the queue has stayed empty for `empty_wait`.
+    /// Exit once the queue has stayed drained for `empty_wait`: nothing to lease and nothing
+    /// queued, backing off or leased elsewhere (the claim's `Grainfrac-Pending` count is 0, or
+    /// the server does not send it).
     pub until_empty: bool,
-    /// How long the queue must stay empty before `until_empty` exits.
+    /// How long the queue must stay drained before `until_empty` exits.
     pub empty_wait: Duration,
+    /// With `until_empty`: exit anyway once a slot has found nothing to lease for this long,
+    /// even though jobs are still leased elsewhere (their holders may be dead, or slow). The
+    /// clock starts at the first empty answer after the slot's last job and is checked on empty
+    /// answers only, so an unreachable server never ends the loop.
+    pub max_idle: Duration,
     /// Pause between claims while the queue is empty (jittered).
     pub poll: Duration,
     /// Heartbeat interval; `None`: a third of the lease the server grants.
@@ -68,6 +75,7 @@ impl PullConfig {
             name: default_name(),
             until_empty: false,
             empty_wait: Duration::from_secs(5),
+            max_idle: Duration::from_secs(3600),
             poll: Duration::from_secs(2),
             heartbeat: None,
             grace: Duration::from_secs(30),
@@ -257,12 +265,20 @@ impl Slot {
             self.config.backoff_max,
             self.seed(),
         );
+        // Since when claims have found nothing and nothing was pending (the drain clock).
         let mut empty_since: Option<Instant> = None;
+        // Since when claims have found nothing at all, pending or not (the idle clock).
+        let mut idle_since: Option<Instant> = None;
+        // The pending count last logged in this idle spell.
+        let mut logged_pending: Option<u64> = None;
         while self.shutdown.phase() == Phase::Running {
             match self.client.claim(&self.name).await {
-                Ok(Some(lease)) => {
+                Ok(Claimed::Lease(lease)) => {
+                    let lease = *lease;
                     backoff.reset();
                     empty_since = None;
+                    idle_since = None;
+                    logged_pending = None;
                     let end = if self.shutdown.phase() != Phase::Running {
                         // Leased while the stop signal arrived: give it straight back.
                         self.hand_back(&lease).await
@@ -285,15 +301,42 @@ impl Slot {
                         JobEnd::Undelivered => report.undelivered += 1,
                     }
                 }
-                Ok(None) => {
+                Ok(Claimed::Empty { pending }) => {
                     backoff.reset();
-                    let since = *empty_since.get_or_insert_with(Instant::now);
-                    if self.config.until_empty && since.elapsed() >= self.config.empty_wait {
-                        tracing::info!(
-                            empty_s = since.elapsed().as_secs_f64(),
-                            "queue stayed empty: slot done"
-                        );
-                        break;
+                    let idle = *idle_since.get_or_insert_with(Instant::now);
+                    match pending {
+                        Some(n) if n > 0 => {
+                            // Jobs are queued in their backoff or leased elsewhere: a lease
+                            // that expires comes back to the queue and needs a worker.
+                            empty_since = None;
+                            if self.config.until_empty && logged_pending != Some(n) {
+                                tracing::info!(
+                                    pending = n,
+                                    "nothing to lease; waiting for jobs still leased or backing off"
+                                );
+                                logged_pending = Some(n);
+                            }
+                            if self.config.until_empty && idle.elapsed() >= self.config.max_idle {
+                                tracing::warn!(
+                                    pending = n,
+                                    idle_s = idle.elapsed().as_secs_f64(),
+                                    max_idle_s = self.config.max_idle.as_secs_f64(),
+                                    "idle limit reached with jobs still pending: slot done"
+                                );
+                                break;
+                            }
+                        }
+                        _ => {
+                            let since = *empty_since.get_or_insert_with(Instant::now);
+                            if self.config.until_empty && since.elapsed() >= self.config.empty_wait
+                            {
+                                tracing::info!(
+                                    empty_s = since.elapsed().as_secs_f64(),
+                                    "queue stayed empty: slot done"
+                                );
+                                break;
+                            }
+                        }
                     }
                     let pause = backoff.jitter(self.config.poll);
                     self.pause(pause).await;

@@ -47,6 +47,7 @@ pub fn config(args: &PullArgs) -> Result<PullConfig, CliError> {
     }
     c.until_empty = args.until_empty;
     c.empty_wait = seconds("--empty-wait-s", args.empty_wait_s)?;
+    c.max_idle = seconds("--max-idle-s", args.max_idle_s)?;
     c.poll = seconds("--poll-s", args.poll_s)?.max(Duration::from_millis(10));
     c.heartbeat = args
         .heartbeat_s

@@ -466,3 +466,71 @@ async fn unusable_server_urls_and_zero_slots_are_refused_up_front() {
         }
     }
 }
+
+/// Lease a job by hand as `worker` and never heartbeat it: a holder that died.
+async fn claim_and_die(server: &Server, worker: &str) -> i64 {
+    let r = server
+        .http
+        .post(format!("{}/api/v1/jobs/claim", server.base))
+        .json(&json!({ "worker": worker }))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    r.json::<Value>().await.unwrap()["job"].as_i64().unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn until_empty_waits_for_a_lease_held_elsewhere_and_runs_it_once_it_expires() {
+    // A 1.5 s lease held by a dead worker; the queue looks empty long before it expires.
+    let server = Server::start(1.5).await;
+    let sweep = server.submit(1).await;
+    claim_and_die(&server, "dead").await;
+    let runner = Stepper::new(3, Duration::from_millis(5));
+    let mut c = config(&server.base, 1);
+    c.until_empty = true;
+    let t = Instant::now();
+    let report = tokio::time::timeout(
+        Duration::from_secs(30),
+        pull(c, runner.clone(), Shutdown::new()),
+    )
+    .await
+    .expect("exits once the requeued job is done")
+    .unwrap();
+    assert!(
+        t.elapsed() >= Duration::from_millis(1000),
+        "stayed past --empty-wait-s until the lease expired: {:?}",
+        t.elapsed()
+    );
+    assert_eq!(report.delivered, 1, "{report:?}");
+    let counts = server.counts(sweep).await;
+    assert_eq!(counts["succeeded"], 1, "{counts}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn until_empty_gives_up_after_max_idle_while_a_lease_is_held_elsewhere() {
+    // The dead holder's lease (60 s) outlives the idle limit (0.6 s).
+    let server = Server::start(60.0).await;
+    let sweep = server.submit(1).await;
+    claim_and_die(&server, "dead").await;
+    let runner = Stepper::new(3, Duration::from_millis(5));
+    let mut c = config(&server.base, 2);
+    c.until_empty = true;
+    c.max_idle = Duration::from_millis(600);
+    let t = Instant::now();
+    let report = tokio::time::timeout(
+        Duration::from_secs(20),
+        pull(c, runner.clone(), Shutdown::new()),
+    )
+    .await
+    .expect("the idle limit ends the wait")
+    .unwrap();
+    assert!(
+        t.elapsed() >= Duration::from_millis(600),
+        "{:?}",
+        t.elapsed()
+    );
+    assert_eq!(report, Default::default());
+    assert_eq!(runner.started.load(Ordering::SeqCst), 0);
+    assert_eq!(server.counts(sweep).await["running"], 1);
+}

@@ -303,3 +303,21 @@ pub async fn cancel_sweep(
     .await?;
     Ok(Some(done.rows_affected()))
 }
+
+/// Jobs a worker may still have to run: `queued` (backing off included) or `running` (leased),
+/// in sweeps that are not cancelled. The 204 of a claim carries it (`Grainfrac-Pending`) so an
+/// `--until-empty` worker waits for leases held elsewhere that may yet expire and be requeued.
+/// One read-only statement; run it on a reader connection.
+pub async fn pending<'c, E>(conn: E) -> Result<u64, sqlx::Error>
+where
+    E: sqlx::Executor<'c, Database = sqlx::Sqlite>,
+{
+    let (n,): (i64,) = sqlx::query_as(
+        "SELECT COUNT(*) FROM jobs
+         WHERE state IN ('queued', 'running')
+           AND sweep_id NOT IN (SELECT id FROM sweeps WHERE cancelled_at IS NOT NULL)",
+    )
+    .fetch_one(conn)
+    .await?;
+    Ok(n.max(0) as u64)
+}

@@ -46,6 +46,10 @@ fn refused(job: i64, r: Refusal) -> AppError {
     }
 }
 
+/// Header of a claim's 204: how many jobs are queued (backing off included) or leased in sweeps
+/// that are not cancelled ([`queue::pending`]).
+pub const PENDING_HEADER: &str = "grainfrac-pending";
+
 fn lease_s(state: &AppState) -> f64 {
     state.queue.lease_ms as f64 / 1000.0
 }
@@ -54,7 +58,8 @@ fn lease_s(state: &AppState) -> f64 {
 #[utoipa::path(post, path = "/api/v1/jobs/claim", tag = "workers",
     request_body = ClaimRequest,
     security(("worker" = [])),
-    responses((status = 200, description = "a lease", body = ClaimResponse), (status = 204, description = "nothing to do"),
+    responses((status = 200, description = "a lease", body = ClaimResponse), (status = 204, description = "nothing to lease now",
+               headers(("Grainfrac-Pending" = u64, description = "jobs not finished yet: queued (backing off included) or leased, in sweeps that are not cancelled; a worker that means to stop once the queue is drained waits while it is above 0"))),
               (status = 400, description = "malformed JSON", body = ErrorBody),
               (status = 401, description = "missing or wrong worker token", body = ErrorBody),
               (status = 413, description = "body larger than the server's limit", body = ErrorBody),
@@ -75,7 +80,12 @@ pub async fn claim(
     let lease = state.writer.claim(&req.worker, now).await?;
     state.worker_seen(&req.worker, now, lease.is_some());
     let Some(lease) = lease else {
-        return Ok(StatusCode::NO_CONTENT.into_response());
+        let pending = queue::pending(&state.db.reader).await?;
+        return Ok((
+            StatusCode::NO_CONTENT,
+            [(PENDING_HEADER, HeaderValue::from(pending))],
+        )
+            .into_response());
     };
     state
         .metrics

@@ -23,26 +23,14 @@ const INSTALL: &str = "the dashboard tests drive headless Chromium: install it w
     `apt-get update && apt-get install -y chromium chromium-driver` (Debian), or point \
     GRAINFRAC_CHROMIUM and GRAINFRAC_CHROMEDRIVER at a Chromium and its matching ChromeDriver";
 
-/// Whether every external program is mandatory (`GRAINFRAC_REQUIRE_ALL=1`, set by `.ci/run`).
-pub fn require_all() -> bool {
-    std::env::var("GRAINFRAC_REQUIRE_ALL").is_ok_and(|v| v == "1")
-}
+#[path = "../../../tests/src/needs.rs"]
+mod skip;
 
-/// `found` if it is `Ok`; otherwise skip the current test (print why to stderr, `None`), or
-/// panic under `GRAINFRAC_REQUIRE_ALL=1`.
+/// `found` if it is `Ok`; otherwise skip the current test (named by its thread), or panic under
+/// `GRAINFRAC_REQUIRE_ALL=1` ([`skip::needs`]).
 pub fn needs<T>(found: Result<T, String>) -> Option<T> {
     let thread = std::thread::current();
-    let test = thread.name().unwrap_or("this test");
-    match found {
-        Ok(v) => Some(v),
-        Err(missing) if require_all() => {
-            panic!("{test}: {missing} (GRAINFRAC_REQUIRE_ALL=1, so this fails instead of skipping)")
-        }
-        Err(missing) => {
-            eprintln!("SKIPPED {test}: {missing} (set GRAINFRAC_REQUIRE_ALL=1 to fail instead)");
-            None
-        }
-    }
+    skip::needs(thread.name().unwrap_or("this test"), found)
 }
 
 /// A program from an environment variable, else the first of `candidates` that exists, else

@@ -10,25 +10,9 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-/// Whether every external program is mandatory (`GRAINFRAC_REQUIRE_ALL=1`, set by `.ci/run`).
-pub fn require_all() -> bool {
-    std::env::var("GRAINFRAC_REQUIRE_ALL").is_ok_and(|v| v == "1")
-}
-
-/// `found` if it is `Ok`; otherwise skip `test` (print to stderr, `None`), or panic under
-/// `GRAINFRAC_REQUIRE_ALL=1`. The error names what is missing and how to install it.
-pub fn needs<T>(test: &str, found: Result<T, String>) -> Option<T> {
-    match found {
-        Ok(v) => Some(v),
-        Err(missing) if require_all() => {
-            panic!("{test}: {missing} (GRAINFRAC_REQUIRE_ALL=1, so this fails instead of skipping)")
-        }
-        Err(missing) => {
-            eprintln!("SKIPPED {test}: {missing} (set GRAINFRAC_REQUIRE_ALL=1 to fail instead)");
-            None
-        }
-    }
-}
+#[path = "../../../tests/src/needs.rs"]
+mod needs;
+pub use needs::needs;
 
 /// `program` if `program ARGS` starts and exits 0, else what to install.
 pub fn program(program: &str, args: &[&str], install: &str) -> Result<PathBuf, String> {

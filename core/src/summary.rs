@@ -49,6 +49,94 @@ impl CrackCounts {
     }
 }
 
+/// Cracks of one Kranz type (docs/physics.md §4.7): how many, and their total initial length.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct KranzCount {
+    /// Connected cracks of this type.
+    pub cracks: u64,
+    /// Sum of their joints' initial lengths, mm.
+    pub length_mm: f64,
+}
+
+/// Connected cracks by Kranz type (docs/physics.md §4.7).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct KranzCounts {
+    /// Along grain boundaries only.
+    pub grain_boundary: KranzCount,
+    /// Inside one grain, reaching at most one boundary point.
+    pub intragranular: KranzCount,
+    /// Inside one grain, from boundary to boundary.
+    pub intergranular: KranzCount,
+    /// Through the interiors of two or more grains.
+    pub transgranular: KranzCount,
+}
+
+impl KranzCounts {
+    /// The four types in order: grain-boundary, intragranular, intergranular, transgranular.
+    pub fn all(&self) -> [&KranzCount; 4] {
+        [
+            &self.grain_boundary,
+            &self.intragranular,
+            &self.intergranular,
+            &self.transgranular,
+        ]
+    }
+
+    /// All cracks.
+    pub fn total(&self) -> u64 {
+        self.all().iter().map(|k| k.cracks).sum()
+    }
+}
+
+/// The cracks present at one state of a test (docs/physics.md §8.7).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct CrackState {
+    /// Simulated time of the curve sample, s.
+    pub time_s: f64,
+    /// Axial strain of the sample, –.
+    pub axial_strain: f64,
+    /// Stress of the sample (deviator for biaxial), MPa.
+    pub stress_mpa: f64,
+    /// Broken joints by kind and mode (by dissipated energy).
+    pub joints: CrackCounts,
+    /// Connected cracks by Kranz type.
+    pub kranz: KranzCounts,
+}
+
+/// The cracks at crack initiation, crack damage, the peak and the stop (each null where the
+/// state is not defined: no CI or CD measured, an empty curve).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct CrackStates {
+    /// At the crack initiation sample (`crack_initiation_mpa`).
+    pub crack_initiation: Option<CrackState>,
+    /// At the crack damage sample (`crack_damage_mpa`).
+    pub crack_damage: Option<CrackState>,
+    /// At the peak sample.
+    pub peak: Option<CrackState>,
+    /// At the last sample (the stop).
+    pub stop: Option<CrackState>,
+}
+
+impl CrackStates {
+    /// The four states with their names, in order.
+    pub fn named(&self) -> [(&'static str, Option<&CrackState>); 4] {
+        [
+            ("crack_initiation", self.crack_initiation.as_ref()),
+            ("crack_damage", self.crack_damage.as_ref()),
+            ("peak", self.peak.as_ref()),
+            ("stop", self.stop.as_ref()),
+        ]
+    }
+}
+
 /// The energy budget, J (per metre of thickness), each term accumulated directly.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -108,16 +196,37 @@ pub struct Summary {
     pub peak_stress_mpa: f64,
     /// Axial strain at the peak.
     pub strain_at_peak: f64,
-    /// Young's modulus (uniaxial-stress equivalent), GPa.
-    pub youngs_modulus_gpa: f64,
-    /// Poisson's ratio (uniaxial-stress equivalent).
-    pub poisson_ratio: f64,
-    /// Crack initiation stress, MPa (null when no crack formed).
+    /// Young's modulus (uniaxial-stress equivalent), GPa; null where the test does not measure
+    /// it (Brazilian disc).
+    pub youngs_modulus_gpa: Option<f64>,
+    /// Poisson's ratio (uniaxial-stress equivalent); null where not measured.
+    pub poisson_ratio: Option<f64>,
+    /// Crack initiation stress from the crack volumetric strain, MPa (docs/physics.md §8.3;
+    /// null where the test has no volumetric strain or it never departs).
     pub crack_initiation_mpa: Option<f64>,
-    /// Crack damage stress, MPa (null when the volumetric strain never reversed).
+    /// Crack initiation stress from the lateral-strain response, MPa (second estimate; null
+    /// where not measured).
+    #[serde(default)]
+    pub crack_initiation_lsr_mpa: Option<f64>,
+    /// Stress at which 1 % of the final broken joints had broken, MPa (the first-cracks
+    /// count, every test; null when nothing broke).
+    #[serde(default)]
+    pub crack_initiation_count_mpa: Option<f64>,
+    /// Crack damage stress: the reversal of the volumetric strain, MPa (null when it never
+    /// reversed).
     pub crack_damage_mpa: Option<f64>,
-    /// Broken joints by kind and mode.
+    /// Broken joints at the stop by kind and mode (mode by dissipated energy).
     pub cracks: CrackCounts,
+    /// The same joints labelled as Y-Geo does (which of opening and slip passed its peak).
+    #[serde(default)]
+    pub cracks_ygeo: CrackCounts,
+    /// Deciles of the broken joints' mode mixity β (0 %, 10 %, …, 100 %), null when nothing
+    /// broke.
+    #[serde(default)]
+    pub mode_mixity_deciles: Option<Vec<f64>>,
+    /// Cracks at CI, CD, the peak and the stop.
+    #[serde(default)]
+    pub crack_states: CrackStates,
     /// Energy budget at the end of the run.
     pub energy: EnergyBudget,
     /// Why the run ended: `post_peak_drop`, `max_axial_strain`, `cancelled`, ...

@@ -27,7 +27,8 @@ fn brazilian_disc_between_flat_platens_fails_in_tension() {
         s.peak_stress_mpa
     );
     assert!(s.cracks.total > 0);
-    assert_eq!(s.youngs_modulus_gpa, 0.0, "no E from a disc");
+    assert_eq!(s.youngs_modulus_gpa, None, "no E from a disc");
+    assert_eq!(s.poisson_ratio, None, "no ν from a disc");
 }
 
 #[test]

@@ -13,8 +13,8 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     eprintln!(
         "ucs: peak {:.1} MPa, E {:.1} GPa, ν {:.3}, CI {:?}, CD {:?}, cracks {}, steps {}, {:.2e} el-steps/s",
         s.peak_stress_mpa,
-        s.youngs_modulus_gpa,
-        s.poisson_ratio,
+        s.youngs_modulus_gpa.unwrap(),
+        s.poisson_ratio.unwrap(),
         s.crack_initiation_mpa,
         s.crack_damage_mpa,
         s.cracks.total,
@@ -30,14 +30,14 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     assert!(s.cracks.total > 0);
     // Mineral moduli 34–95 GPa, joint compliance at p/E = 20: the aggregate lies in between.
     assert!(
-        (40.0..90.0).contains(&s.youngs_modulus_gpa),
+        (40.0..90.0).contains(&s.youngs_modulus_gpa.unwrap()),
         "E = {}",
-        s.youngs_modulus_gpa
+        s.youngs_modulus_gpa.unwrap()
     );
     assert!(
-        (0.1..0.35).contains(&s.poisson_ratio),
+        (0.1..0.35).contains(&s.poisson_ratio.unwrap()),
         "ν = {}",
-        s.poisson_ratio
+        s.poisson_ratio.unwrap()
     );
     assert!(s.peak_stress_mpa > 10.0);
     let ci = s.crack_initiation_mpa.unwrap();
@@ -45,6 +45,42 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     // The scene is echoed with its defaults.
     assert_eq!(s.scene["loading"]["stop_after_peak_fraction"], 0.7);
     assert_eq!(s.grains, r.specimen.report.grains as u64);
+
+    // Cracks at defined states (docs/physics.md §8.7): the stop state is the summary's counts,
+    // the earlier states hold subsets, and the Kranz lengths add up to the broken joints'.
+    let st = &s.crack_states;
+    let stop = st.stop.expect("a stop state");
+    let peak = st.peak.expect("a peak state");
+    assert_eq!(stop.joints, s.cracks);
+    assert_eq!(peak.stress_mpa, s.peak_stress_mpa);
+    for (name, state) in st.named() {
+        let Some(state) = state else { continue };
+        assert!(state.joints.total <= stop.joints.total, "{name}");
+        assert!(state.time_s <= stop.time_s, "{name}");
+        let broken_by_then = r.broken.iter().filter(|b| b.time_s <= state.time_s).count();
+        assert_eq!(state.joints.total as usize, broken_by_then, "{name}");
+    }
+    let ci = st.crack_initiation.expect("a CI state");
+    assert!(ci.time_s <= peak.time_s && ci.stress_mpa == s.crack_initiation_mpa.unwrap());
+    let length_mm: f64 = r
+        .broken
+        .iter()
+        .map(|b| 1e3 * r.specimen.mesh.cohesive_length(b.cohesive as usize))
+        .sum();
+    let kranz_mm: f64 = stop.kranz.all().iter().map(|k| k.length_mm).sum();
+    assert!(
+        (kranz_mm / length_mm - 1.0).abs() < 1e-9,
+        "{kranz_mm} vs {length_mm}"
+    );
+    assert!(stop.kranz.total() >= 1 && stop.kranz.total() <= s.cracks.total);
+    assert_eq!(s.cracks_ygeo.total, s.cracks.total);
+    let deciles = s.mode_mixity_deciles.as_ref().expect("deciles");
+    assert_eq!(deciles.len(), 11);
+    assert!(deciles.windows(2).all(|w| w[0] <= w[1]) && deciles[0] >= 0.0 && deciles[10] <= 1.0);
+    eprintln!(
+        "states: CI {:?}\npeak {:?}\nstop {:?}\nY-Geo {:?}\nβ deciles {deciles:?}",
+        ci, peak, stop, s.cracks_ygeo
+    );
 }
 
 #[test]
@@ -62,19 +98,20 @@ fn elastic_single_phase_stiff_penalty_returns_input_e_and_nu() {
     let s = &r.summary;
     eprintln!(
         "elastic: E {:.3} GPa, ν {:.4}",
-        s.youngs_modulus_gpa, s.poisson_ratio
+        s.youngs_modulus_gpa.unwrap(),
+        s.poisson_ratio.unwrap()
     );
     assert_eq!(s.stopped_because, "max_axial_strain");
     assert_eq!(s.cracks.total, 0);
     assert!(
-        (s.youngs_modulus_gpa / 70.0 - 1.0).abs() < 0.02,
+        (s.youngs_modulus_gpa.unwrap() / 70.0 - 1.0).abs() < 0.02,
         "E = {}",
-        s.youngs_modulus_gpa
+        s.youngs_modulus_gpa.unwrap()
     );
     assert!(
-        (s.poisson_ratio - 0.25).abs() < 0.02,
+        (s.poisson_ratio.unwrap() - 0.25).abs() < 0.02,
         "ν = {}",
-        s.poisson_ratio
+        s.poisson_ratio.unwrap()
     );
     assert_summary_matches_curve(&r, 0.0);
     assert_eq!(s.crack_damage_mpa, None, "no dilatancy without cracks");
@@ -87,7 +124,10 @@ fn direct_tension_peaks_near_the_joint_tensile_strength() {
     let s = &r.summary;
     eprintln!(
         "tension: peak {:.2} MPa, E {:.1} GPa, ν {:.3}, cracks {}",
-        s.peak_stress_mpa, s.youngs_modulus_gpa, s.poisson_ratio, s.cracks.total
+        s.peak_stress_mpa,
+        s.youngs_modulus_gpa.unwrap(),
+        s.poisson_ratio.unwrap(),
+        s.cracks.total
     );
     assert_eq!(s.stopped_because, "post_peak_drop");
     assert_summary_matches_curve(&r, 0.0);
@@ -100,12 +140,25 @@ fn direct_tension_peaks_near_the_joint_tensile_strength() {
     );
     // The lateral sides draw in: ν measured with the tension sign convention.
     assert!(
-        (0.1..0.35).contains(&s.poisson_ratio),
+        (0.1..0.35).contains(&s.poisson_ratio.unwrap()),
         "ν = {}",
-        s.poisson_ratio
+        s.poisson_ratio.unwrap()
     );
     let last = r.curve.points.last().unwrap();
     assert!(last.lateral_strain < 0.0 || s.cracks.total > 0);
+    // Mode by dissipated energy (docs/physics.md §4.6): a tensile crack is mode I.
+    let c = &s.cracks;
+    let mode_i = c.intraphase.mode_i + c.homophase.mode_i + c.interphase.mode_i;
+    eprintln!(
+        "tension modes: energy {:?}, Y-Geo {:?}, β deciles {:?}",
+        c.intraphase, s.cracks_ygeo.intraphase, s.mode_mixity_deciles
+    );
+    assert!(
+        mode_i as f64 >= 0.99 * c.total as f64,
+        "{mode_i} of {} mode I",
+        c.total
+    );
+    assert_eq!(s.cracks_ygeo.total, c.total);
 }
 
 #[test]

@@ -94,6 +94,22 @@ fn direct_tension_peaks_at_ft_and_dissipates_gi_times_length() {
             .iter()
             .all(|b| b.mode == FailureMode::ModeI && b.mode_ii_ratio < 1e-6)
     );
+    // By dissipated energy (docs/physics.md §4.6): all of it went into opening, and the split
+    // adds up to the fracture energy of the budget; Y-Geo's label agrees here.
+    assert!(
+        broken
+            .iter()
+            .all(|b| b.mixity < 1e-9 && b.ygeo_mode == FailureMode::ModeI)
+    );
+    let split: f64 = broken
+        .iter()
+        .map(|b| b.dissipated_j[0] + b.dissipated_j[1])
+        .sum();
+    assert!(
+        (split / s.energy().fracture_j - 1.0).abs() < 1e-9,
+        "{split} vs {:?}",
+        s.energy()
+    );
 
     let sigma_peak = *peak.lock().unwrap() / w;
     let energy = s.energy();

@@ -128,6 +128,22 @@ fn joint_shear_peaks_at_cohesion_plus_friction_times_normal_stress() {
             .all(|b| b.mode == FailureMode::ModeII && b.mode_ii_ratio > 0.999)
     );
     let energy = s.energy();
+    // By dissipated energy: sliding took all but the compression penalty's σ_n²/(2k), which the
+    // joint releases into opening when it breaks; the split adds up to the budget's fracture term.
+    assert!(
+        broken
+            .iter()
+            .all(|b| b.mixity > 0.99 && b.ygeo_mode == FailureMode::ModeII),
+        "{broken:?}"
+    );
+    let split: f64 = broken
+        .iter()
+        .map(|b| b.dissipated_j[0] + b.dissipated_j[1])
+        .sum();
+    assert!(
+        (split / energy.fracture_j - 1.0).abs() < 1e-9,
+        "{split} vs {energy:?}"
+    );
     eprintln!(
         "peak τ {:+.3} % of c + |σ_n| tan φ, fracture vs G_II·W {:+.3} %, balance {:.2e}",
         100.0 * (tau_peak / expected - 1.0),

@@ -1,6 +1,8 @@
 //! Log setup of the worker: `tracing` to stderr, human-readable or one JSON object per line
 //! (`--log-format json`, for log shippers). Spans carry `job`, `sweep`, `attempt` and `worker`.
 
+use std::io::IsTerminal;
+
 use clap::ValueEnum;
 
 /// How log lines look.
@@ -20,7 +22,9 @@ pub fn init(format: LogFormat) {
         .unwrap_or_else(|_| "info,reqwest=warn,hyper=warn".into());
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr);
+        .with_writer(std::io::stderr)
+        // Colour codes only for a person at a terminal, never into a file or a pipe.
+        .with_ansi(std::io::stderr().is_terminal());
     let _ = match format {
         LogFormat::Text => builder.try_init(),
         LogFormat::Json => builder.json().with_current_span(true).try_init(),

@@ -129,12 +129,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
     let s = &result.summary;
     println!(
-        "{}: peak {:.2} MPa at ε {:.5}, E {:.2} GPa, ν {:.3}, {} cracks, {} ({} steps, {:.1} s, {:.3e} element-steps/s) → {} files in {}",
+        "{}: peak {:.2} MPa at ε {:.5}, E {} GPa, ν {}, {} cracks, {} ({} steps, {:.1} s, {:.3e} element-steps/s) → {} files in {}",
         s.test,
         s.peak_stress_mpa,
         s.strain_at_peak,
-        s.youngs_modulus_gpa,
-        s.poisson_ratio,
+        s.youngs_modulus_gpa
+            .map_or("-".into(), |e| format!("{e:.2}")),
+        s.poisson_ratio.map_or("-".into(), |n| format!("{n:.3}")),
         s.cracks.total,
         s.stopped_because,
         s.steps,

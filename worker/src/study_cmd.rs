@@ -17,7 +17,10 @@
 //!
 //! `--compare SCENE` adds runs of other scenes (same comparison), typically the production
 //! defaults, which coarsen several knobs at once. For every run: wall time and the relative error
-//! against the reference of Young's modulus, peak stress and crack count. Writes
+//! against the reference of Young's modulus, peak stress, the broken-joint count at the stop and
+//! at the peak, and the absolute error of the share of grain-boundary joints at the peak
+//! (docs/physics.md §8.7: the stop is the most rate-sensitive moment; the peak is defined).
+//! Writes
 //! `DIR/study.csv`, `DIR/study.md` (the table), `DIR/study.svg` (wall time against relative
 //! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
 //! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
@@ -295,43 +298,75 @@ fn build_id() -> Result<String, CliError> {
     ))
 }
 
-fn errors(s: &Summary, r: &Summary) -> [f64; 3] {
+/// Broken joints at the peak, and the fraction of them on grain boundaries (NaN without any).
+fn at_peak(s: &Summary) -> (f64, f64) {
+    match &s.crack_states.peak {
+        Some(p) => {
+            let j = &p.joints;
+            let boundary = (j.homophase.total() + j.interphase.total()) as f64;
+            let total = j.total as f64;
+            (
+                total,
+                if total > 0.0 {
+                    boundary / total
+                } else {
+                    f64::NAN
+                },
+            )
+        }
+        None => (f64::NAN, f64::NAN),
+    }
+}
+
+/// Errors of a run against the reference: relative in E, peak, cracks at the stop and cracks at
+/// the peak; absolute in the grain-boundary fraction of the cracks at the peak.
+fn errors(s: &Summary, r: &Summary) -> [f64; 5] {
+    let e = |x: &Summary| x.youngs_modulus_gpa.unwrap_or(f64::NAN);
+    let (cs, fs) = at_peak(s);
+    let (cr, fr) = at_peak(r);
     [
-        rel_err(s.youngs_modulus_gpa, r.youngs_modulus_gpa),
+        rel_err(e(s), e(r)),
         rel_err(s.peak_stress_mpa, r.peak_stress_mpa),
         rel_err(s.cracks.total as f64, r.cracks.total as f64),
+        rel_err(cs, cr),
+        (fs - fr).abs(),
     ]
 }
 
 /// `study.csv`: one line per run.
 pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
     let mut out = String::from(
-        "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,note\n",
+        "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,cracks_at_peak,boundary_fraction_at_peak,err_cracks_at_peak,abs_err_boundary_fraction_at_peak,note\n",
     );
     for r in rows {
         match &r.summary {
             Some(s) => {
                 let e = errors(s, reference);
+                let (cp, fp) = at_peak(s);
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{},{},{},{},{},",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
                     r.axis,
                     r.factor,
                     r.value,
                     s.wall_s,
                     s.steps,
-                    s.youngs_modulus_gpa,
+                    s.youngs_modulus_gpa.unwrap_or(f64::NAN),
                     s.peak_stress_mpa,
                     s.cracks.total,
                     e[0],
                     e[1],
-                    e[2]
+                    e[2],
+                    cp,
+                    fp,
+                    e[3],
+                    e[4]
                 );
             }
             None => {
                 let _ = writeln!(
                     out,
-                    "{},{},{},,,,,,,,,\"{}\"",
+                    "{},{},{},,,,,,,,,,,,,\"{}\"",
                     r.axis,
                     r.factor,
                     r.value,
@@ -346,7 +381,7 @@ pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
 /// The table as Markdown.
 pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
     let mut out = String::from(
-        "| knob | factor | value | wall s | speed-up | E GPa | err E % | peak MPa | err peak % | cracks | err cracks % |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| knob | factor | value | wall s | speed-up | E GPa | err E % | peak MPa | err peak % | cracks | err cracks % | at peak | err % | boundary share at peak | err (points) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         match &r.summary {
@@ -357,26 +392,31 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
                 } else {
                     r.axis.clone()
                 };
+                let (cp, fp) = at_peak(s);
                 let _ = writeln!(
                     out,
-                    "| {} | {} | {:.4} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.1} |",
+                    "| {} | {} | {:.4} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.1} | {} | {:.1} | {:.1} % | {:.1} |",
                     knob,
                     r.factor,
                     r.value,
                     s.wall_s,
                     reference.wall_s / s.wall_s,
-                    s.youngs_modulus_gpa,
+                    s.youngs_modulus_gpa.unwrap_or(f64::NAN),
                     100.0 * e[0],
                     s.peak_stress_mpa,
                     100.0 * e[1],
                     s.cracks.total,
-                    100.0 * e[2]
+                    100.0 * e[2],
+                    cp,
+                    100.0 * e[3],
+                    100.0 * fp,
+                    100.0 * e[4]
                 );
             }
             None => {
                 let _ = writeln!(
                     out,
-                    "| {} | {} | {:.4} | – | – | – | – | – | – | – | {} |",
+                    "| {} | {} | {:.4} | – | – | – | – | – | – | – | – | – | – | – | {} |",
                     r.axis, r.factor, r.value, r.note
                 );
             }
@@ -385,7 +425,7 @@ pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
     out
 }
 
-/// `study.svg`: three panels (E, peak, cracks), wall time (log x) against relative error (%).
+/// `study.svg`: three panels (E, peak, cracks at the peak), wall time (log x) against relative error (%).
 pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
     const COLOURS: [&str; AXES.len() + 2] = [
         "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2",
@@ -399,7 +439,8 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
                 COMPARE => AXES.len() + 1,
                 a => 1 + AXES.iter().position(|(x, _)| *x == a).unwrap_or(0),
             };
-            Some((axis, s.wall_s.max(1e-3), errors(s, reference)))
+            let e = errors(s, reference);
+            Some((axis, s.wall_s.max(1e-3), [e[0], e[1], e[3]]))
         })
         .collect();
     let (w, h, pad) = (300.0, 240.0, 50.0);
@@ -421,7 +462,7 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
         3.0 * (w + pad) + pad + 190.0,
         h + 2.0 * pad
     );
-    for (k, name) in ["Young's modulus", "peak stress", "crack count"]
+    for (k, name) in ["Young's modulus", "peak stress", "cracks at the peak"]
         .iter()
         .enumerate()
     {
@@ -553,6 +594,11 @@ mod tests {
             "crack error"
         );
         assert!(csv.lines().nth(3).unwrap().contains("skipped"));
+        assert_eq!(
+            csv.lines().nth(3).unwrap().split(',').count(),
+            csv.lines().next().unwrap().split(',').count(),
+            "a skipped row has every column"
+        );
         let md = study_markdown(&rows, &r);
         assert!(
             md.contains("| numerics.mass_scaling | 4 | 4.0000 | 5.0 | 2.00 |"),

@@ -12,17 +12,33 @@
 //!   strains) fitted over the same samples; in plane strain ν' = ν/(1−ν).
 //! - **Uniaxial-stress equivalents** (what a lab compares with): ν = ν'/(1+ν'), E = M(1−ν²).
 //!   The apparent joint compliance of the model is part of the model's E and is not removed.
-//! - **Crack initiation** CI: the stress at the first sample, up to the peak, at which the broken
-//!   joints reach 1 % of the final count (at least one joint); if that happens only after the peak
-//!   CI equals the peak stress (cracking starts at failure); null when nothing broke.
+//! - **Crack initiation** CI, as a lab measures it (Martin & Chandler 1994), from the *crack
+//!   volumetric strain* ε_cv = ε_v − σ(1 − ν')/M, the volumetric strain less its elastic part
+//!   (plane strain: dε_v = (1 − ν') dσ/M with the measured M and ν'): the stress at the first
+//!   sample after ε_cv's pre-peak maximum at which it has fallen below that maximum by more than
+//!   [`CVS_DEPARTURE_FRACTION`] of the elastic volumetric strain at the peak, σ_peak(1 − ν')/M.
+//!   The maximum alone would not do: ε_cv is stationary where the stress-strain slope equals the
+//!   fitted M, i.e. near 50 % of the peak, for any concave curve. The peak stress when ε_cv never
+//!   departs before the peak; null for tests without E, ν and a volumetric strain.
+//! - **CI, second estimate**: the lateral-strain response of Nicksiar & Martin (2012): the stress
+//!   at which the lateral strain falls furthest below the straight line from the first sample to
+//!   the lateral strain at CD (at the peak when there is no CD).
+//! - **CI by count**: the stress at the first sample, up to the peak, at which the broken joints
+//!   reach 1 % of the final count (at least one joint); the peak stress if that happens only after
+//!   the peak; null when nothing broke. Every test has it.
 //! - **Crack damage** CD: the stress at the global maximum of the volumetric strain (compression
 //!   positive), i.e. where the specimen starts to dilate; null when the maximum is the last sample
 //!   (the volumetric strain never reversed) or for tests without a lateral measurement.
 
 use super::curve::Curve;
 
-/// Fraction of the final broken-joint count that marks crack initiation.
+/// Fraction of the final broken-joint count that marks crack initiation by count.
 pub const CRACK_INITIATION_FRACTION: f64 = 0.01;
+
+/// How far below its maximum the crack volumetric strain must fall to mark crack initiation, as
+/// a fraction of the elastic volumetric strain at the peak (1 %: well above the sampling noise of
+/// ε_cv on the granite scenes, 0.1–0.3 %, well below the departure that cracking causes).
+pub const CVS_DEPARTURE_FRACTION: f64 = 0.01;
 
 /// How to read a curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,10 +72,18 @@ pub struct Measurements {
     pub youngs_modulus_gpa: f64,
     /// Poisson's ratio, uniaxial-stress equivalent, – (0 when not measured).
     pub poisson_ratio: f64,
-    /// Crack initiation stress, MPa.
+    /// Crack initiation stress from the crack volumetric strain, MPa, and its sample.
     pub crack_initiation_mpa: Option<f64>,
+    /// Sample of `crack_initiation_mpa`.
+    pub crack_initiation_index: Option<usize>,
+    /// Crack initiation stress from the lateral-strain response, MPa.
+    pub crack_initiation_lsr_mpa: Option<f64>,
+    /// Crack initiation stress by count (1 % of the final broken joints), MPa.
+    pub crack_initiation_count_mpa: Option<f64>,
     /// Crack damage stress, MPa.
     pub crack_damage_mpa: Option<f64>,
+    /// Sample of `crack_damage_mpa`.
+    pub crack_damage_index: Option<usize>,
 }
 
 /// Least-squares slope of y against x (None with fewer than two distinct x).
@@ -146,7 +170,7 @@ pub fn measure(curve: &Curve, spec: MeasureSpec) -> Measurements {
     let final_broken = pts.last().map_or(0, |p| p.broken_total);
     if final_broken > 0 {
         let threshold = ((CRACK_INITIATION_FRACTION * final_broken as f64).ceil() as u64).max(1);
-        m.crack_initiation_mpa = Some(
+        m.crack_initiation_count_mpa = Some(
             (0..=peak_index)
                 .find(|&i| pts[i].broken_total >= threshold)
                 .map_or(peak, |i| stress[i]),
@@ -162,9 +186,59 @@ pub fn measure(curve: &Curve, spec: MeasureSpec) -> Measurements {
         }
         if j + 1 < pts.len() && j > 0 {
             m.crack_damage_mpa = Some(stress[j]);
+            m.crack_damage_index = Some(j);
+        }
+        if spec.elastic_constants && m.tangent_slope_mpa > 0.0 && peak > 0.0 {
+            let i = cvs_departure(curve, &stress, peak_index, &m);
+            m.crack_initiation_index = Some(i);
+            m.crack_initiation_mpa = Some(stress[i]);
+            let reference = m.crack_damage_index.unwrap_or(peak_index).min(peak_index);
+            m.crack_initiation_lsr_mpa = lateral_strain_response(curve, &stress, reference);
         }
     }
     m
+}
+
+/// The sample of crack initiation by the crack volumetric strain (see the module docs); the peak
+/// sample when it does not depart before the peak.
+fn cvs_departure(curve: &Curve, stress: &[f64], peak_index: usize, m: &Measurements) -> usize {
+    let pts = &curve.points;
+    let per_mpa = (1.0 - m.lateral_ratio) / m.tangent_slope_mpa;
+    // Offsets (the confinement stage of biaxial) do not matter: only differences of ε_cv do.
+    let cvs = |i: usize| pts[i].volumetric_strain - stress[i] * per_mpa;
+    let tolerance = CVS_DEPARTURE_FRACTION * m.peak_stress_mpa * per_mpa.abs();
+    let mut top = 0;
+    for i in 0..=peak_index {
+        if cvs(i) > cvs(top) {
+            top = i;
+        }
+    }
+    (top..=peak_index)
+        .find(|&i| cvs(i) < cvs(top) - tolerance)
+        .unwrap_or(peak_index)
+}
+
+/// Crack initiation by the lateral-strain response (Nicksiar & Martin 2012) over samples
+/// `0..=reference`: the stress where the lateral strain is furthest below the chord from the first
+/// sample to the reference sample, as a function of stress. `None` for a degenerate chord.
+fn lateral_strain_response(curve: &Curve, stress: &[f64], reference: usize) -> Option<f64> {
+    let pts = &curve.points;
+    let (s0, l0) = (stress[0], pts[0].lateral_strain);
+    let (s1, l1) = (stress[reference], pts[reference].lateral_strain);
+    if reference < 2 || s1 <= s0 {
+        return None;
+    }
+    let slope = (l1 - l0) / (s1 - s0);
+    // Lateral extension grows faster than the chord once cracks open: the chord lies above the
+    // curve's early, linear part; the largest gap is where the curve's slope reaches the chord's.
+    let gap = |i: usize| l0 + slope * (stress[i] - s0) - pts[i].lateral_strain;
+    let mut best = 0;
+    for i in 0..=reference {
+        if gap(i) > gap(best) {
+            best = i;
+        }
+    }
+    (best > 0).then(|| stress[best])
 }
 
 #[cfg(test)]
@@ -222,7 +296,7 @@ mod tests {
         assert!((r.youngs_modulus_gpa - 69.0).abs() < 1e-6, "{r:?}");
         assert!((r.poisson_ratio - 0.26).abs() < 1e-9, "{r:?}");
         // 101 broken at the end → threshold 2, first reached at sample 101.
-        let ci = r.crack_initiation_mpa.unwrap();
+        let ci = r.crack_initiation_count_mpa.unwrap();
         assert!((ci - c.points[101].axial_stress_mpa).abs() < 1e-9);
         let cd = r.crack_damage_mpa.unwrap();
         assert!(cd > ci && cd <= r.peak_stress_mpa, "CD {cd} CI {ci}");
@@ -243,7 +317,7 @@ mod tests {
             compression: true,
         };
         let r = measure(&c, spec);
-        assert_eq!(r.crack_initiation_mpa, None);
+        assert_eq!(r.crack_initiation_count_mpa, None);
         assert_eq!(r.crack_damage_mpa, None);
         assert!((r.youngs_modulus_gpa - 70.0).abs() < 1e-6);
         assert!((r.poisson_ratio - 0.3).abs() < 1e-9);
@@ -265,6 +339,89 @@ mod tests {
         let r = measure(&c, spec);
         assert!((r.peak_stress_mpa - 140.0).abs() < 1e-9);
         assert_eq!(r.youngs_modulus_gpa, 0.0);
+    }
+
+    /// Compression at slope M and lateral ratio ν' up to `ci` MPa, then extra lateral extension
+    /// b·(σ − ci)² (cracks opening), up to the peak `p` in 2,000 samples, then a drop.
+    fn cracking(m: f64, nu_p: f64, p: f64, ci: f64, b: f64) -> Curve {
+        let mut c = Curve::default();
+        let n = 2000;
+        for i in 0..=n + 20 {
+            let s = if i <= n {
+                p * i as f64 / n as f64
+            } else {
+                p * (1.0 - 0.02 * (i - n) as f64)
+            };
+            let extra = if i <= n {
+                b * (s - ci).max(0.0).powi(2)
+            } else {
+                b * (p - ci).powi(2) + 1e-4 * (i - n) as f64
+            };
+            let axial = if i <= n {
+                s / m
+            } else {
+                p / m + 1e-5 * (i - n) as f64
+            };
+            let lateral = nu_p * s / m + extra;
+            c.points.push(CurvePoint {
+                time_s: i as f64,
+                axial_strain: axial,
+                lateral_strain: lateral,
+                volumetric_strain: axial - lateral,
+                axial_stress_mpa: s,
+                ..CurvePoint::default()
+            });
+        }
+        c
+    }
+
+    #[test]
+    fn crack_initiation_is_the_departure_of_the_crack_volumetric_strain() {
+        let (m, nu_p, p, ci) = (70e3, 0.35, 200.0, 140.0);
+        // CD (dε_v/dσ = 0) at σ = ci + (1 − ν')/(2bM) = 180 MPa.
+        let b = (1.0 - nu_p) / (2.0 * m * 40.0);
+        let c = cracking(m, nu_p, p, ci, b);
+        let spec = MeasureSpec {
+            stress_offset_mpa: 0.0,
+            elastic_constants: true,
+            crack_damage: true,
+            plane_strain: false,
+            compression: true,
+        };
+        let r = measure(&c, spec);
+        let ds = p / 2000.0;
+        assert!((r.tangent_slope_mpa - m).abs() < 1e-6 * m, "{r:?}");
+        assert!((r.crack_damage_mpa.unwrap() - 180.0).abs() <= ds, "{r:?}");
+        // b·(σ − ci)² = 1 % of p(1 − ν')/M.
+        let tol = CVS_DEPARTURE_FRACTION * p * (1.0 - nu_p) / m;
+        let expected = ci + (tol / b).sqrt();
+        let got = r.crack_initiation_mpa.unwrap();
+        assert!((got - expected).abs() <= ds, "CVS CI {got} vs {expected}");
+        assert_eq!(r.crack_initiation_index, Some((got / ds).round() as usize));
+        // LSR: the gap c·σ − ν'σ/M − b(σ − ci)² to the chord to CD peaks where its slope is 0.
+        let cd = 180.0;
+        let chord = (nu_p * cd / m + b * (cd - ci) * (cd - ci)) / cd;
+        let expected = ci + (chord - nu_p / m) / (2.0 * b);
+        let got = r.crack_initiation_lsr_mpa.unwrap();
+        assert!(
+            (got - expected).abs() <= 2.0 * ds,
+            "LSR CI {got} vs {expected}"
+        );
+        assert!(got < cd && got > ci);
+    }
+
+    #[test]
+    fn crack_volumetric_strain_that_never_departs_gives_the_peak() {
+        let c = cracking(70e3, 0.35, 200.0, 250.0, 1e-7);
+        let spec = MeasureSpec {
+            stress_offset_mpa: 0.0,
+            elastic_constants: true,
+            crack_damage: true,
+            plane_strain: false,
+            compression: true,
+        };
+        let r = measure(&c, spec);
+        assert_eq!(r.crack_initiation_mpa, Some(r.peak_stress_mpa));
     }
 
     #[test]

@@ -28,6 +28,7 @@
 //! interval.
 
 pub mod calibration;
+pub mod crack_types;
 pub mod curve;
 pub mod measure;
 pub mod platens;
@@ -41,10 +42,13 @@ use std::time::Instant;
 
 use crate::mesh::{MeshedSpecimen, mesh_scene};
 use crate::scene::{Scene, SceneError, TestKind};
-use crate::solver::{BrokenJoint, Hook, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo};
+use crate::solver::{
+    BrokenJoint, Hook, RunEnd, Solver, SolverError, StageTimers, TimeStepInfo, count_joints,
+};
 use crate::summary::{CORE_VERSION, SUMMARY_VERSION, StopReason, Summary};
 use crate::topology::BoundaryKind;
 
+use crack_types::CrackGeometry;
 pub use curve::{CURVE_COLUMNS, Curve, CurvePoint};
 pub use measure::{MeasureSpec, Measurements, measure};
 pub use sampler::{Sampler, Snapshot};
@@ -223,7 +227,14 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
     let (curve, snapshots) = sampler.finish(&solver);
 
     let m = measure(&curve, spec);
-    let summary = summarize(scene, &specimen, &solver, &m, stopped_because, t_start);
+    let summary = summarize(
+        scene,
+        &specimen,
+        &solver,
+        (&curve, spec, &m),
+        stopped_because,
+        t_start,
+    );
     log_run(&summary, solver.timers(), mesh_wall_s);
     let mesh = solver.mesh();
     let final_ux = solver
@@ -259,11 +270,12 @@ fn summarize(
     scene: &Scene,
     specimen: &MeshedSpecimen,
     solver: &Solver,
-    m: &Measurements,
+    (curve, spec, m): (&Curve, MeasureSpec, &Measurements),
     stopped_because: StopReason,
     t_start: Instant,
 ) -> Summary {
     let mesh = &specimen.mesh;
+    let broken = solver.broken_joints();
     let solver_wall = solver.timers().total().as_secs_f64();
     let steps = solver.steps();
     let report = &specimen.report;
@@ -287,11 +299,22 @@ fn summarize(
         },
         peak_stress_mpa: m.peak_stress_mpa,
         strain_at_peak: m.strain_at_peak,
-        youngs_modulus_gpa: m.youngs_modulus_gpa,
-        poisson_ratio: m.poisson_ratio,
+        youngs_modulus_gpa: spec.elastic_constants.then_some(m.youngs_modulus_gpa),
+        poisson_ratio: spec.elastic_constants.then_some(m.poisson_ratio),
         crack_initiation_mpa: m.crack_initiation_mpa,
+        crack_initiation_lsr_mpa: m.crack_initiation_lsr_mpa,
+        crack_initiation_count_mpa: m.crack_initiation_count_mpa,
         crack_damage_mpa: m.crack_damage_mpa,
         cracks: solver.crack_counts(),
+        cracks_ygeo: count_joints(broken, |b| b.ygeo_mode),
+        mode_mixity_deciles: crack_types::mixity_deciles(broken),
+        crack_states: crack_types::crack_states(
+            &CrackGeometry::of(mesh),
+            curve,
+            |i| curve.points[i].axial_stress_mpa - spec.stress_offset_mpa,
+            m,
+            broken,
+        ),
         energy: solver.energy(),
         stopped_because,
         scene: scene.to_value(),

@@ -7,7 +7,9 @@
 //! - bottom: the fractions of the broken joints so far by boundary kind (intraphase, homophase,
 //!   interphase) as a stacked area from 0 to 1, from the first crack on, with the final counts by
 //!   kind in the legend. The kind colours are those of the cracks in `specimen.svg`
-//!   ([`crack_colour`]), so the two pictures read together.
+//!   ([`crack_colour`]), so the two pictures read together. Over the bands, a black line is the
+//!   crack rate: broken joints per unit axial strain ([`crack_rate`], between plotted samples),
+//!   scaled to the panel's height, its largest value in the legend.
 //!
 //! [`cracks_svg`] is a pure function of its inputs with fixed number formatting: the same curve
 //! gives the same bytes. [`kind_fractions`], [`kind_fractions_when_stress_reaches`] and
@@ -418,6 +420,26 @@ pub fn cracks_svg(curve: &Curve, title: &str, markers: StressMarkers) -> String 
         }
     }
 
+    // The crack rate over the bands, scaled so that its maximum fills the panel.
+    let rate = crack_rate(curve, &idx);
+    let rate_max = rate.iter().map(|r| r.1).fold(0.0, f64::max);
+    if rate_max > 0.0 {
+        let mut d = String::new();
+        for (j, &(i, r)) in rate.iter().enumerate() {
+            let _ = write!(
+                d,
+                "{}{:.2} {:.2}",
+                if j == 0 { "M" } else { "L" },
+                px(strain_pct(i)),
+                py_frac(r / rate_max)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "<path fill=\"none\" stroke=\"#111111\" stroke-width=\"1\" stroke-linejoin=\"round\" d=\"{d}\"/>"
+        );
+    }
+
     // Panel frames.
     for (top, h) in [(stress_top, STRESS_H), (frac_top, FRACTION_H)] {
         let _ = writeln!(
@@ -469,8 +491,35 @@ pub fn cracks_svg(curve: &Curve, title: &str, markers: StressMarkers) -> String 
         );
         ly += 20.0;
     }
+    if rate_max > 0.0 {
+        let _ = writeln!(
+            out,
+            "<line x1=\"{lx:.2}\" y1=\"{0:.2}\" x2=\"{1:.2}\" y2=\"{0:.2}\" stroke=\"#111111\"/><text x=\"{2:.2}\" y=\"{ly:.2}\">crack rate, max {3:.0} joints per 0.01 %</text>",
+            ly - 4.0,
+            lx + 14.0,
+            lx + 20.0,
+            rate_max * 1e-4
+        );
+    }
     out.push_str("</g>\n</svg>\n");
     out
+}
+
+/// The crack rate between consecutive samples of `idx` (indices into the curve, ascending):
+/// broken joints gained per unit axial strain, at the later sample of each pair; pairs whose
+/// strain did not grow are skipped.
+pub fn crack_rate(curve: &Curve, idx: &[usize]) -> Vec<(usize, f64)> {
+    let pts = &curve.points;
+    idx.windows(2)
+        .filter_map(|w| {
+            let (a, b) = (&pts[w[0]], &pts[w[1]]);
+            let de = b.axial_strain - a.axial_strain;
+            (de > 0.0).then(|| {
+                let dn = b.broken_total.saturating_sub(a.broken_total) as f64;
+                (w[1], dn / de)
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -509,6 +558,24 @@ mod tests {
             crack_initiation_mpa: Some(40.0),
             crack_damage_mpa: Some(90.0),
         }
+    }
+
+    #[test]
+    fn crack_rate_is_joints_per_unit_strain() {
+        let c = synthetic(80);
+        let idx: Vec<usize> = (0..80).collect();
+        let rate = crack_rate(&c, &idx);
+        assert_eq!(rate.len(), 79);
+        // Samples 20→21: one interphase joint per 2e-5 strain before intraphase ones join.
+        let de = |i: usize| c.points[i + 1].axial_strain - c.points[i].axial_strain;
+        assert_eq!(rate[20], (21, 1.0 / de(20)));
+        assert_eq!(rate[5].1, 0.0);
+        // 50→51: 1 interphase + 3 intraphase (+ 0 or 1 homophase) per 2e-5.
+        let n = c.points[51].broken_total - c.points[50].broken_total;
+        assert_eq!(rate[50], (51, n as f64 / de(50)));
+        assert!((rate[50].1 * 2e-5 - n as f64).abs() < 1e-9);
+        let svg = cracks_svg(&c, "t", markers());
+        assert!(svg.contains("crack rate, max"), "{svg}");
     }
 
     #[test]

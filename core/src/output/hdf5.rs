@@ -16,8 +16,13 @@
 //!                        stress row by row, Pa, plane strain: see [`super::xdmf::stress_tensor`]),
 //!                        damage c f64,
 //!                        broken_mode c u8 (0 intact, 1 I, 2 II, 3 mixed)
-//! /cracks/               cohesive u32, kind u8, mode u8, time_s f64, x f64, y f64 (initial
-//!                        midpoint of the joint, m), in the order they broke
+//! /cracks/               cohesive u32, kind u8, mode u8 (by dissipated energy, 1 I, 2 II,
+//!                        3 mixed), ygeo_mode u8 (Y-Geo's label), mixity f64 (β), dissipated_i_j
+//!                        and dissipated_ii_j f64 (J per metre of thickness), crack u32 (index of
+//!                        its connected crack at the stop), crack_type u8 (its Kranz type: 0
+//!                        grain-boundary, 1 intragranular, 2 intergranular, 3 transgranular),
+//!                        time_s f64, x f64, y f64 (initial midpoint of the joint, m), in the order
+//!                        they broke
 //! ```
 //!
 //! Every dataset has a string attribute `units` (`m`, `Pa`, `MPa`, `s`, `N`, `J`, or `1` for
@@ -32,6 +37,7 @@ use hdf5_metno as h5;
 use ndarray::ArrayView2;
 
 use super::xdmf::{TENSOR_COMPONENTS, stress_tensor};
+use crate::labtest::crack_types::CrackGeometry;
 use crate::labtest::{CURVE_COLUMNS, RunResult};
 use crate::scene::Scene;
 use crate::summary::CORE_VERSION;
@@ -168,6 +174,49 @@ pub fn write_result_h5(path: &Path, result: &RunResult, scene: &Scene) -> h5::Re
         "mode",
         "1",
         &b.iter().map(|j| j.mode as u8).collect::<Vec<u8>>(),
+    )?;
+    put_1d(
+        &g,
+        "ygeo_mode",
+        "1",
+        &b.iter().map(|j| j.ygeo_mode as u8).collect::<Vec<u8>>(),
+    )?;
+    put_1d(
+        &g,
+        "mixity",
+        "1",
+        &b.iter().map(|j| j.mixity).collect::<Vec<f64>>(),
+    )?;
+    for (k, name) in ["dissipated_i_j", "dissipated_ii_j"]
+        .into_iter()
+        .enumerate()
+    {
+        put_1d(
+            &g,
+            name,
+            "J",
+            &b.iter().map(|j| j.dissipated_j[k]).collect::<Vec<f64>>(),
+        )?;
+    }
+    let cracks = CrackGeometry::of(mesh).cracks(b.iter().map(|j| j.cohesive));
+    let mut crack_of = std::collections::HashMap::new();
+    for (i, c) in cracks.iter().enumerate() {
+        for &j in &c.joints {
+            crack_of.insert(j, (i as u32, c.kind as u8));
+        }
+    }
+    let of = |j: &crate::solver::BrokenJoint| crack_of[&j.cohesive];
+    put_1d(
+        &g,
+        "crack",
+        "1",
+        &b.iter().map(|j| of(j).0).collect::<Vec<u32>>(),
+    )?;
+    put_1d(
+        &g,
+        "crack_type",
+        "1",
+        &b.iter().map(|j| of(j).1).collect::<Vec<u8>>(),
     )?;
     put_1d(
         &g,

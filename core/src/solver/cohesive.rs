@@ -57,15 +57,52 @@ fn shape_integral(xi: f64) -> f64 {
 }
 
 /// Failure mode of a broken joint (docs/physics.md §4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+///
+/// Two classifications use it. The primary one, [`FailureMode::from_mixity`], reads the share
+/// of the joint's dissipated energy spent in sliding. The second, [`SofteningState::ygeo_mode`],
+/// is the label of Y-Geo (Mahabadi et al. 2012), kept for comparison with that code: which of
+/// opening and slip ever passed its peak.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum FailureMode {
-    /// Opening only: the slip never passed its peak.
+    /// Opening: mixity β ≤ [`MODE_I_MAX_MIXITY`] (Y-Geo label: the slip never passed its peak).
     ModeI = 1,
-    /// Sliding only: the opening never passed its peak.
+    /// Sliding: β ≥ [`MODE_II_MIN_MIXITY`] (Y-Geo label: the opening never passed its peak).
     ModeII = 2,
-    /// Both passed their peaks.
+    /// Between (Y-Geo label: both passed their peaks).
     Mixed = 3,
+}
+
+/// Largest mode mixity β = W_II/(W_I + W_II) labelled mode I: at least three quarters of the
+/// joint's fracture energy went into opening (docs/physics.md §4.6).
+pub const MODE_I_MAX_MIXITY: f64 = 0.25;
+
+/// Smallest mode mixity labelled mode II: at least three quarters went into sliding.
+pub const MODE_II_MIN_MIXITY: f64 = 0.75;
+
+impl FailureMode {
+    /// The mode of a joint whose mode mixity (share of the dissipated energy spent in sliding)
+    /// is `beta`, 0..1.
+    pub fn from_mixity(beta: f64) -> FailureMode {
+        if beta <= MODE_I_MAX_MIXITY {
+            FailureMode::ModeI
+        } else if beta >= MODE_II_MIN_MIXITY {
+            FailureMode::ModeII
+        } else {
+            FailureMode::Mixed
+        }
+    }
+}
+
+/// Mode mixity β = W_II / (W_I + W_II) of dissipated works `w` = [W_I, W_II] (a negative part,
+/// round-off of an elastic excursion, counts as 0; 0 when nothing was dissipated).
+pub fn mode_mixity(w: [f64; 2]) -> f64 {
+    let (wi, wii) = (w[0].max(0.0), w[1].max(0.0));
+    if wi + wii > 0.0 {
+        wii / (wi + wii)
+    } else {
+        0.0
+    }
 }
 
 /// One broken joint, as recorded at the step it broke.
@@ -75,8 +112,16 @@ pub struct BrokenJoint {
     pub cohesive: u32,
     /// What it joined.
     pub kind: BoundaryKind,
-    /// How it failed.
+    /// How it failed, by dissipated energy ([`FailureMode::from_mixity`]).
     pub mode: FailureMode,
+    /// How Y-Geo would label it ([`SofteningState::ygeo_mode`]).
+    pub ygeo_mode: FailureMode,
+    /// Mode mixity β = W_II/(W_I + W_II): the share of the energy this joint dissipated (softening
+    /// and the elastic energy released at breakage) that was spent in sliding, 0..1.
+    pub mixity: f64,
+    /// Energy the joint dissipated in opening and in sliding, [W_I, W_II], J per metre of
+    /// thickness.
+    pub dissipated_j: [f64; 2],
     /// D_II / D at breakage, averaged over its broken points (0 pure mode I, 1 pure mode II).
     pub mode_ii_ratio: f64,
     /// Simulated time of breakage, s.
@@ -143,6 +188,11 @@ pub(crate) struct SofteningState {
     pub z: [f64; 3],
     /// Previous (o, s, σ, τ, ψ) at each point, for the trapezoidal dissipation.
     pub prev: [[f64; 5]; 3],
+    /// Previous normal part ψ_n of ψ at each point (the shear part is ψ − ψ_n).
+    pub prev_psi_n: [f64; 3],
+    /// Dissipated so far in opening and in sliding, [W_I, W_II], J/m² of initial joint area
+    /// (Simpson-weighted over the points; the two sum to the joint's dissipation).
+    pub work: [f64; 2],
     /// The opening passed its peak at some point and time.
     pub opened: bool,
     /// The slip passed its peak at some point and time.
@@ -223,6 +273,8 @@ pub(crate) struct PointLaw {
     pub z: f64,
     /// Stored energy per unit area ψ, J/m².
     pub psi: f64,
+    /// Its normal part (opening or compression penalty), J/m².
+    pub psi_n: f64,
     /// Mode I damage part (≥ 0).
     pub d_i: f64,
     /// Mode II damage part (≥ 0).
@@ -248,6 +300,7 @@ pub(crate) fn point_law(
             dmax: 0.0,
             z: 1.0,
             psi: 0.5 * k * (o * o + s * s),
+            psi_n: 0.5 * k * o * o,
             d_i: 0.0,
             d_ii: 0.0,
         };
@@ -289,6 +342,7 @@ pub(crate) fn point_law(
         dmax: dnew,
         z,
         psi: psi_n + z * fs * sp * shape_integral(xi_s),
+        psi_n,
         d_i,
         d_ii,
     }
@@ -466,6 +520,7 @@ pub(crate) fn cohesive_chunk(
                 *st = SofteningState::default();
                 for j in 0..3 {
                     st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
+                    st.prev_psi_n[j] = pts[j].psi_n;
                 }
             }
             if status[i] == SOFTENING {
@@ -478,7 +533,14 @@ pub(crate) fn cohesive_chunk(
                     let work =
                         0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
                     dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
+                    // The same dissipation split into its opening and sliding parts.
+                    let work_n = 0.5 * (sig0 + p.sigma) * (o[j] - o0);
+                    let d_psi_n = p.psi_n - st.prev_psi_n[j];
+                    let d_psi_s = (p.psi - p.psi_n) - (psi0 - st.prev_psi_n[j]);
+                    st.work[0] += WEIGHTS[j] * (work_n - d_psi_n);
+                    st.work[1] += WEIGHTS[j] * (work - work_n - d_psi_s);
                     st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
+                    st.prev_psi_n[j] = p.psi_n;
                     st.dmax[j] = p.dmax;
                     st.z[j] = p.z;
                     st.opened |= p.d_i > 0.0;
@@ -496,6 +558,9 @@ pub(crate) fn cohesive_chunk(
                     // Whatever elastic energy the joint still holds is released with it.
                     let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
                     sums.dissipated += kc.ht * stored;
+                    let stored_n: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi_n).sum();
+                    st.work[0] += stored_n;
+                    st.work[1] += stored - stored_n;
                     st.mode_ii_ratio = ratio / broken_points as f64;
                     status[i] = JUST_BROKEN;
                     sums.newly_broken += 1;
@@ -522,8 +587,19 @@ pub(crate) fn cohesive_chunk(
 }
 
 impl SofteningState {
-    /// The failure mode implied by this history (docs/physics.md §4).
+    /// The failure mode by dissipated energy (docs/physics.md §4.6).
     pub fn mode(&self) -> FailureMode {
+        FailureMode::from_mixity(self.mixity())
+    }
+
+    /// Mode mixity β of the energy dissipated so far ([`mode_mixity`]).
+    pub fn mixity(&self) -> f64 {
+        mode_mixity(self.work)
+    }
+
+    /// Y-Geo's label (Mahabadi et al. 2012): mode I when the slip never passed its peak,
+    /// mode II when the opening never did, mixed when both did (docs/physics.md §4.6).
+    pub fn ygeo_mode(&self) -> FailureMode {
         match (self.opened, self.slid) {
             (_, false) => FailureMode::ModeI,
             (false, true) => FailureMode::ModeII,
@@ -596,6 +672,132 @@ mod tests {
             assert!((fast[j].1 - full.tau).abs() <= 1e-9 * full.tau.abs());
         }
         assert!(pre_peak_tractions(&l, k, &[2.0 * 5e6 / k * 1.01, 0.0, 0.0], &[0.0; 3]).is_none());
+    }
+
+    /// Drives one joint of length 1 mm (A's edge from (0, 0) to (1 mm, 0), n = (0, −1) into B,
+    /// e = (1, 0)) through the kernel: B's nodes are moved to opening `o(t)` and slip `s(t)` for
+    /// t = 1..=steps until it breaks. Returns its history at breakage and the total dissipation
+    /// the kernel reported, J/m of thickness.
+    fn drive(
+        law: &CohesiveLaw,
+        k: f64,
+        path: impl Fn(f64) -> (f64, f64),
+        steps: usize,
+    ) -> (SofteningState, f64) {
+        let h = 1e-3;
+        let consts = [CohesiveConst {
+            nodes: [0, 1, 2, 3],
+            k,
+            ht: h,
+            law: 0,
+        }];
+        let laws = [LawConst::from(law)];
+        let mut status = [ELASTIC];
+        let mut pool = SofteningPool::default();
+        let mut force = [[0.0; 8]];
+        let mut dissipated = 0.0;
+        for t in 1..=steps {
+            let (o, sl) = path(t as f64 / steps as f64);
+            // B = A + o·n + s·e with n = (0, −1), e = (1, 0).
+            let x = [0.0, h, sl, h + sl];
+            let y = [0.0, 0.0, -o, -o];
+            let mut arrivals = Vec::new();
+            let sums = cohesive_chunk(
+                &consts,
+                &laws,
+                &mut status,
+                0,
+                PoolChunk {
+                    joint: &pool.joint,
+                    state: &mut pool.state,
+                },
+                &mut arrivals,
+                &mut force,
+                &x,
+                &y,
+                true,
+                false,
+            );
+            dissipated += sums.dissipated;
+            if status[0] == JUST_BROKEN {
+                let st = match arrivals.first() {
+                    Some((_, st)) => *st,
+                    None => *pool.get(0).unwrap(),
+                };
+                return (st, dissipated);
+            }
+            pool.update(&status, &[arrivals]);
+        }
+        panic!("the joint did not break in {steps} steps");
+    }
+
+    #[test]
+    fn hand_built_histories_get_both_classifications() {
+        // f_t = c = 5 MPa, G_I = 10, G_II = 100 J/m², k = 10¹⁴ Pa/m: o_p = s_p = 0.1 µm,
+        // o_t = 5.2 µm, s_t = 52 µm.
+        let l = CohesiveLaw {
+            tensile_strength_pa: 5e6,
+            cohesion_pa: 5e6,
+            tan_friction: 0.6,
+            fracture_energy_i_j_m2: 10.0,
+            fracture_energy_ii_j_m2: 100.0,
+        };
+        let k = 1e14;
+        let n = 20_000;
+        let check = |st: &SofteningState, total: f64| {
+            // The split adds up to what the kernel dissipated (h·t = 1 mm · 1 m).
+            let split = 1e-3 * (st.work[0] + st.work[1]);
+            assert!((split / total - 1.0).abs() < 1e-9, "{split} vs {total}");
+        };
+        // Pure opening: mode I both ways, β = 0; it dissipates G_I plus what the peak stored.
+        let (st, total) = drive(&l, k, |t| (6e-6 * t, 0.0), n);
+        check(&st, total);
+        assert_eq!(st.work[1], 0.0);
+        assert_eq!(
+            (st.mode(), st.ygeo_mode()),
+            (FailureMode::ModeI, FailureMode::ModeI)
+        );
+        let op = 2.0 * 5e6 / k;
+        let expected = 10.0 + 2.0 / 3.0 * 5e6 * op;
+        assert!((st.work[0] / expected - 1.0).abs() < 1e-3, "{:?}", st.work);
+        // Opening with a slip of 5 % of it: the slip passes its small peak, so Y-Geo says
+        // mixed, but sliding took only a few per cent of the energy: mode I by energy.
+        let (st, total) = drive(&l, k, |t| (6e-6 * t, 0.3e-6 * t), n);
+        check(&st, total);
+        assert!(st.mixity() < 0.1, "β {}", st.mixity());
+        assert_eq!(
+            (st.mode(), st.ygeo_mode()),
+            (FailureMode::ModeI, FailureMode::Mixed)
+        );
+        // Slip under a constant compression: mode II both ways.
+        let (st, total) = drive(&l, k, |t| (-0.05e-6, 80e-6 * t), n);
+        check(&st, total);
+        assert!(st.mixity() > 0.99, "β {}", st.mixity());
+        assert_eq!(
+            (st.mode(), st.ygeo_mode()),
+            (FailureMode::ModeII, FailureMode::ModeII)
+        );
+        // Opening and slip growing together, slip twice the opening: both take a large share.
+        let (st, total) = drive(&l, k, |t| (6e-6 * t, 12e-6 * t), n);
+        check(&st, total);
+        let beta = st.mixity();
+        assert!(beta > 0.25 && beta < 0.75, "β {beta}, {:?}", st.work);
+        assert_eq!(
+            (st.mode(), st.ygeo_mode()),
+            (FailureMode::Mixed, FailureMode::Mixed)
+        );
+    }
+
+    #[test]
+    fn mixity_thresholds_and_degenerate_works() {
+        assert_eq!(FailureMode::from_mixity(0.0), FailureMode::ModeI);
+        assert_eq!(FailureMode::from_mixity(0.25), FailureMode::ModeI);
+        assert_eq!(FailureMode::from_mixity(0.2501), FailureMode::Mixed);
+        assert_eq!(FailureMode::from_mixity(0.7499), FailureMode::Mixed);
+        assert_eq!(FailureMode::from_mixity(0.75), FailureMode::ModeII);
+        assert_eq!(mode_mixity([0.0, 0.0]), 0.0);
+        assert_eq!(mode_mixity([-1e-12, 3.0]), 1.0);
+        assert_eq!(mode_mixity([3.0, 1.0]), 0.25);
     }
 
     #[test]

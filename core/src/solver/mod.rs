@@ -46,6 +46,7 @@ mod integrate;
 mod lanes;
 pub mod params;
 mod results;
+pub use results::count_joints;
 pub mod setups;
 pub mod time_step;
 pub mod triangle;
@@ -57,7 +58,7 @@ use crate::summary::{EnergyBudget, StopReason};
 use crate::topology::FdemMesh;
 
 pub use crate::contact::{ContactParams, ContactStep, Platen};
-pub use cohesive::{BrokenJoint, FailureMode};
+pub use cohesive::{BrokenJoint, FailureMode, MODE_I_MAX_MIXITY, MODE_II_MIN_MIXITY, mode_mixity};
 pub use energy::EnergyAccumulator;
 use hooks::LoadedNodes;
 pub use hooks::{
@@ -475,6 +476,9 @@ impl Solver {
                 cohesive: c as u32,
                 kind: self.mesh.coh_kind[c],
                 mode: st.mode(),
+                ygeo_mode: st.ygeo_mode(),
+                mixity: st.mixity(),
+                dissipated_j: st.work.map(|w| w * self.coh[c].ht),
                 mode_ii_ratio: st.mode_ii_ratio,
                 time_s: self.time_s,
                 step: self.step,

@@ -105,22 +105,9 @@ impl Solver {
         &self.broken
     }
 
-    /// Broken joints counted by boundary kind and failure mode.
+    /// Broken joints counted by boundary kind and failure mode (by dissipated energy).
     pub fn crack_counts(&self) -> CrackCounts {
-        let mut counts = CrackCounts::default();
-        for b in &self.broken {
-            let k: &mut ModeCounts = match b.kind {
-                BoundaryKind::Intraphase => &mut counts.intraphase,
-                BoundaryKind::Homophase => &mut counts.homophase,
-                BoundaryKind::Interphase => &mut counts.interphase,
-            };
-            match b.mode {
-                FailureMode::ModeI => k.mode_i += 1,
-                FailureMode::ModeII => k.mode_ii += 1,
-                FailureMode::Mixed => k.mixed += 1,
-            }
-        }
-        counts.with_total()
+        count_joints(&self.broken, |b| b.mode)
     }
 
     /// Largest damage D of each cohesive element's points (1 or more: broken), –.
@@ -159,6 +146,27 @@ impl Solver {
     pub fn reset_timers(&mut self) {
         self.timers = StageTimers::default();
     }
+}
+
+/// `broken` counted by boundary kind and by the failure mode `mode` gives each.
+pub fn count_joints<'a>(
+    broken: impl IntoIterator<Item = &'a BrokenJoint>,
+    mode: impl Fn(&BrokenJoint) -> FailureMode,
+) -> CrackCounts {
+    let mut counts = CrackCounts::default();
+    for b in broken {
+        let k: &mut ModeCounts = match b.kind {
+            BoundaryKind::Intraphase => &mut counts.intraphase,
+            BoundaryKind::Homophase => &mut counts.homophase,
+            BoundaryKind::Interphase => &mut counts.interphase,
+        };
+        match mode(b) {
+            FailureMode::ModeI => k.mode_i += 1,
+            FailureMode::ModeII => k.mode_ii += 1,
+            FailureMode::Mixed => k.mixed += 1,
+        }
+    }
+    counts.with_total()
 }
 
 #[cfg(test)]

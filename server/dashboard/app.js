@@ -131,11 +131,15 @@
     }).join(", ");
   }
 
-  // Small samples: below these counts a point's 95 % CI and Weibull modulus are drawn but
-  // marked as not meaningful (server/dashboard/README.md).
-  const MIN_N_CI = 5, MIN_N_WEIBULL = 10;
-  function nNote(n, min) {
-    return n < min ? `n = ${n}, fewer than ${min}: not meaningful` : `n = ${n}`;
+  // Small samples: a point's 95 % CI and Weibull modulus are drawn but marked as not
+  // meaningful where the server says so (`ci95_meaningful`, `weibull.meaningful` of /stats);
+  // the thresholds named in the notes are the server's too (`min_n` of /stats: 5 and 10).
+  // No copy of them lives here (server/dashboard/README.md).
+  function minN() {
+    return view.stats.min_n;
+  }
+  function nNote(n, small, min) {
+    return small ? `n = ${n}, fewer than ${min}: not meaningful` : `n = ${n}`;
   }
   function fmt(v, digits) {
     if (v == null || !isFinite(v)) return "–";
@@ -518,13 +522,13 @@
 
   // A point's mean ± 95 % CI at its true x (`xv`, the axis value; `x`, its user-unit place):
   // a hollow box (the realization under it stays visible and clickable) and a whisker,
-  // dashed and labelled with n below MIN_N_CI.
+  // dashed and labelled with n where the server flags the CI as not meaningful.
   function meanMark(f, p, desc, xv, x, colour, unit, side) {
-    const small = p.n < MIN_N_CI;
+    const small = !desc.ci95_meaningful;
     const g = s("g", { class: "mean" + (small ? " small-n" : ""), "data-point": p.point, "data-n": p.n });
     const ci = desc.ci95;
     const what = `mean ${fmt(desc.mean)}${unit}, 95 % CI ` +
-      (ci ? `${fmt(ci[0])}–${fmt(ci[1])}${unit}` : "needs n ≥ 2") + ` (${nNote(p.n, MIN_N_CI)})`;
+      (ci ? `${fmt(ci[0])}–${fmt(ci[1])}${unit}` : "needs n ≥ 2") + ` (${nNote(p.n, small, minN().ci95)})`;
     if (ci) {
       const dash = small ? "3 3" : null;
       for (const [stroke, width] of [["#fff", 4], [colour, 1.6]]) {
@@ -594,7 +598,7 @@
       h("span", { class: "key" }, swatch("mean", "#1f2328"), swatch("whisker", "#1f2328"),
         " mean ± 95 % CI of the point, at its value"),
       h("span", { class: "key" }, swatch("whisker", "#1f2328", "3 3"),
-        ` dashed, with n: fewer than ${MIN_N_CI} realizations, CI not meaningful`),
+        ` dashed, with n: fewer than ${minN().ci95} realizations, CI not meaningful`),
       ca ? h("span", { class: "key colour-key" }, h("b", { id: "colour-axis-title" }, ca.label + ":"),
         ca.vals.map((v, i) => h("span", { class: "key" }, swatch("circle", SERIES[i % SERIES.length]), " " + v)))
         : h("span", { class: "key muted" }, "colours: one per point, as in the Weibull plot"));
@@ -626,8 +630,8 @@
   // Weibull probability plot: ln σ against ln(−ln(1 − F)) with median ranks F = (i − 0.3)/(n + 0.4)
   // (Bernard's approximation), one series per point in the strength chart's colour, and the
   // server's maximum-likelihood fit as a line of slope m through ln(scale). The legend names
-  // every swept parameter of the point, m and its n; below MIN_N_WEIBULL the fit is dotted and
-  // its m marked as not meaningful.
+  // every swept parameter of the point, m and its n; where the server flags the fit as not
+  // meaningful (`weibull.meaningful`) it is dotted and its m marked.
   const WEIBULL_SERIES = 12;
   function weibullChart(results, stats) {
     const el = document.getElementById("weibull-card");
@@ -653,7 +657,7 @@
     series.forEach((p, k) => {
       const c = ps.colour(p.params), shape = ps.shape(p.params);
       const w = p.weibull;
-      const small = p.n < MIN_N_WEIBULL;
+      const small = w ? !w.meaningful : p.n < minN().weibull;
       const g = s("g", { class: "wseries" + (small ? " small-n" : ""), "data-point": p.point });
       if (w && w.modulus > 0 && w.scale_mpa > 0) {
         const xs = pts[k].map((q) => q[0]);
@@ -664,7 +668,7 @@
       }
       for (const q of pts[k]) g.append(marker(shape, f.px(q[0]), f.py(q[1]), 3.2, { fill: c, class: "wdot" }));
       f.plot.append(g);
-      const fit = w ? `m = ${fmt(w.modulus, 1)} (${nNote(p.n, MIN_N_WEIBULL)})` : `no fit (n = ${p.n})`;
+      const fit = w ? `m = ${fmt(w.modulus, 1)} (${nNote(w.n, small, minN().weibull)})` : `no fit (n = ${p.n})`;
       legend.append(h("li", { class: small ? "small-n" : null, "data-point": p.point, "data-colour": c, "data-n": p.n },
         swatch(shape, c), h("span", { class: "params" }, paramText(p.params, stats.axes)), ": ",
         h("span", { class: "fit" }, fit)));
@@ -674,7 +678,7 @@
     }
     fill(el, f.svg, legend, h("p", { class: "note" },
       "Dots: median ranks per point; dashed: the server's maximum-likelihood fit (m = Weibull modulus). " +
-      `Dotted fit and red n: fewer than ${MIN_N_WEIBULL} realizations, m is not meaningful.`));
+      `Dotted fit and red n: fewer than ${minN().weibull} realizations, m is not meaningful.`));
   }
 
   function cracksChart(stats) {
@@ -752,7 +756,7 @@
       }
     });
     fill(el, f.svg, h("p", { class: "note" }, "Small dots: realizations; boxes and line: mean ± 95 % CI per point " +
-      `(dashed, with n: fewer than ${MIN_N_CI}, not meaningful).`));
+      `(dashed, with n: fewer than ${minN().ci95}, not meaningful).`));
   }
 
   // ---------- realizations table ----------

@@ -364,8 +364,11 @@ pub struct Describe {
     pub mean: Option<f64>,
     /// Sample standard deviation.
     pub sd: Option<f64>,
-    /// 95 % confidence interval of the mean `[low, high]` (Student t).
+    /// 95 % confidence interval of the mean `[low, high]` (Student t; null below n = 2).
     pub ci95: Option<[f64; 2]>,
+    /// Whether `ci95` is meaningful: n ≥ 5 (`MIN_N_CI95`). Below that the interval is still
+    /// given (from n = 2 on) but is mostly the t quantile; show it with its n, marked.
+    pub ci95_meaningful: bool,
     /// Smallest value.
     pub min: Option<f64>,
     /// 5th percentile.
@@ -387,6 +390,7 @@ pub fn describe(sums: &Sums, values: &mut [f64]) -> Describe {
         mean: some.then(|| sums.mean()),
         sd: sums.sd(),
         ci95: mean_ci95(sums).map(|(a, b)| [a, b]),
+        ci95_meaningful: sums.n >= super::MIN_N_CI95,
         min: some.then_some(sums.min),
         p05: q[0],
         median: q[1],

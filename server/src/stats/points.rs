@@ -20,6 +20,30 @@ pub struct WeibullOut {
     pub modulus: f64,
     /// Scale, MPa.
     pub scale_mpa: f64,
+    /// Number of peak stresses fitted.
+    pub n: u64,
+    /// Whether the modulus is meaningful: n ≥ 10 (`MIN_N_WEIBULL`). Below that the fit is
+    /// still given but biased high and scattered by tens of percent; show it with its n,
+    /// marked.
+    pub meaningful: bool,
+}
+
+/// The small-sample thresholds behind `ci95_meaningful` and `weibull.meaningful`, so that
+/// clients can say why a value is flagged without their own copy of the numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct MinN {
+    /// Fewest values for a meaningful 95 % CI of the mean (5).
+    pub ci95: u64,
+    /// Fewest values for a meaningful Weibull modulus (10).
+    pub weibull: u64,
+}
+
+impl MinN {
+    /// The server's thresholds: [`super::MIN_N_CI95`] and [`super::MIN_N_WEIBULL`].
+    pub const SERVER: MinN = MinN {
+        ci95: super::MIN_N_CI95,
+        weibull: super::MIN_N_WEIBULL,
+    };
 }
 
 /// Fractions of all broken joints at a point.
@@ -66,6 +90,8 @@ pub struct StatsResponse {
     pub sweep: i64,
     /// Axis paths, in submission order.
     pub axes: Vec<String>,
+    /// The sample sizes below which a CI or a Weibull modulus is flagged as not meaningful.
+    pub min_n: MinN,
     /// One entry per point, in point order.
     pub points: Vec<PointStats>,
 }
@@ -191,6 +217,8 @@ fn assemble(
             let weibull = math::weibull_mle(&peak).map(|w| WeibullOut {
                 modulus: w.modulus,
                 scale_mpa: w.scale,
+                n: peak.len() as u64,
+                meaningful: peak.len() as u64 >= super::MIN_N_WEIBULL,
             });
             Ok(PointStats {
                 point: pid,
@@ -211,6 +239,7 @@ fn assemble(
     Ok(StatsResponse {
         sweep: id,
         axes,
+        min_n: MinN::SERVER,
         points: out,
     })
 }

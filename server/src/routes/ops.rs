@@ -43,7 +43,7 @@ pub fn api_routes() -> Router<AppState> {
         healthz, metrics,
     ),
     components(schemas(
-        crate::stats::StatsResponse, crate::results::ResultRow, crate::routes::results::Format,
+        crate::stats::StatsResponse, crate::results::ResultRow, crate::routes::results::Format, crate::routes::results::StatsFormat,
         api::ClaimRequest, api::ClaimResponse, api::HeartbeatRequest, api::HeartbeatResponse,
         api::ResultRequest, api::ResultResponse, api::FailRequest, api::FailResponse,
         api::SweepRequest, api::SweepCreated, api::SweepStatus, api::StateCounts, api::Axis,

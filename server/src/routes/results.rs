@@ -47,6 +47,24 @@ pub struct FormatQuery {
     pub format: Option<String>,
 }
 
+/// The one format of the statistics (`?format=json`), for the document: there is no CSV.
+#[derive(Debug, Clone, Copy, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum StatsFormat {
+    /// JSON.
+    Json,
+}
+
+/// `?format=json` of the statistics, which have no CSV form.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct StatsQuery {
+    /// `json` (the default and the only form). `csv` and anything else are a 422 naming
+    /// `format`: the per-realization CSV is `/results?format=csv`.
+    #[param(value_type = StatsFormat, required = false)]
+    pub format: Option<String>,
+}
+
 /// `?format=json|csv&since=S` of the export.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -128,19 +146,35 @@ pub async fn results(
 }
 
 /// Per-point statistics of peak stress, E and ν, the Weibull fit and crack composition.
-/// Cached per sweep until its next stored result.
+/// Cached per sweep until its next stored result. Every 95 % CI says whether it is meaningful
+/// (`ci95_meaningful`: n ≥ `min_n.ci95` = 5) and so does the Weibull fit (`weibull.meaningful`:
+/// n ≥ `min_n.weibull` = 10); below those the numbers are still given. JSON only.
 #[utoipa::path(get, path = "/api/v1/sweeps/{id}/stats", tag = "results",
-    params(("id" = i64, Path, description = "sweep id")),
+    params(("id" = i64, Path, description = "sweep id"), StatsQuery),
     security(("submitter" = [])),
     responses((status = 200, description = "per-point statistics", body = StatsResponse),
               (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
               (status = 404, description = "no such sweep", body = ErrorBody),
-              (status = 422, description = "id is not an integer", body = ErrorBody)))]
-#[tracing::instrument(name = "stats", skip(state))]
+              (status = 422, description = "id is not an integer, or format is not json (there is no CSV of the statistics; the per-realization CSV is /results?format=csv), naming the parameter", body = ErrorBody)))]
+#[tracing::instrument(name = "stats", skip(state, q))]
 pub async fn stats_handler(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<StatsQuery>,
 ) -> AppResult<Json<Arc<StatsResponse>>> {
+    match q.format.as_deref().map(str::trim) {
+        None | Some("json") => {}
+        Some(other) => {
+            return Err(AppError::invalid(
+                "invalid_value",
+                "format",
+                format!(
+                    "unknown format {other:?}: statistics are JSON only (format=json); \
+                     the per-realization CSV is /api/v1/sweeps/{id}/results?format=csv"
+                ),
+            ));
+        }
+    }
     Ok(Json(state.cached_stats(id).await?))
 }
 

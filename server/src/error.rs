@@ -38,6 +38,17 @@ pub enum AppError {
         /// What happened.
         message: String,
     },
+    /// 409 naming the field or header whose value conflicts (an `Idempotency-Key` already used
+    /// for another request).
+    #[error("{field}: {message}")]
+    ConflictOn {
+        /// Stable code (`idempotency_key_reused`).
+        code: &'static str,
+        /// The conflicting field or header.
+        field: String,
+        /// What happened.
+        message: String,
+    },
     /// 413.
     #[error("{0}")]
     TooLarge(String),
@@ -76,6 +87,9 @@ impl AppError {
             AppError::Unauthorized(_) => (StatusCode::UNAUTHORIZED, "unauthorized", None),
             AppError::NotFound(_) => (StatusCode::NOT_FOUND, "not_found", None),
             AppError::Conflict { code, .. } => (StatusCode::CONFLICT, code, None),
+            AppError::ConflictOn { code, field, .. } => {
+                (StatusCode::CONFLICT, code, Some(field.clone()))
+            }
             AppError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "body_too_large", None),
             AppError::MethodNotAllowed(_) => {
                 (StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed", None)
@@ -112,7 +126,9 @@ impl IntoResponse for AppError {
             "internal server error (logged on the server)".to_string()
         } else {
             match &self {
-                AppError::Invalid { message, .. } => message.clone(),
+                AppError::Invalid { message, .. } | AppError::ConflictOn { message, .. } => {
+                    message.clone()
+                }
                 other => other.to_string(),
             }
         };

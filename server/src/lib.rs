@@ -3,7 +3,8 @@
 //! the only one that touches the database.
 //!
 //! Layout, in layers from the bottom; a module uses only modules of its own layer or below:
-//! 1. [`db`] (the pools, time), [`error`], [`metrics`], [`auth`], [`extract`];
+//! 1. [`db`] (the pools, time), [`error`], [`metrics`], [`auth`], [`extract`], [`canonical`]
+//!    (canonical JSON and SHA-256 of a request);
 //! 2. [`queue`] (one statement per operation; storing a result in [`queue::store`]), [`writer`]
 //!    (the single writer: typed queue operations over group commit), [`results`] (stored
 //!    results read back), [`sampling`] and [`expand`] (axes into points);
@@ -17,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod auth;
+pub mod canonical;
 pub mod config;
 pub mod csv;
 pub mod dashboard;

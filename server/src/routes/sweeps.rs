@@ -2,12 +2,13 @@
 //! listing and cancellation (`/api/v1/sweeps`).
 
 use axum::extract::State;
-use axum::http::StatusCode;
+use axum::http::{HeaderMap, StatusCode};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use grainfrac_api::{ErrorBody, JobState, StateCounts, SweepCreated, SweepRequest, SweepStatus};
 use sqlx::SqlitePool;
 
+use crate::canonical;
 use crate::db::{now_ms, rfc3339};
 use crate::error::{AppError, AppResult};
 use crate::expand::{self, MAX_JOBS};
@@ -130,21 +131,108 @@ pub async fn jobs(
     ))
 }
 
+/// The header that makes a submission idempotent.
+pub const IDEMPOTENCY_KEY: &str = "Idempotency-Key";
+
+/// The `Idempotency-Key` of a request: `None` when absent; a 422 naming the header unless it is
+/// 1 to 200 visible ASCII characters.
+fn idempotency_key(headers: &HeaderMap) -> AppResult<Option<String>> {
+    let mut values = headers.get_all(IDEMPOTENCY_KEY).iter();
+    let Some(v) = values.next() else {
+        return Ok(None);
+    };
+    let bad = || {
+        AppError::invalid(
+            "invalid_value",
+            IDEMPOTENCY_KEY,
+            "give one key of 1 to 200 visible ASCII characters (0x21 to 0x7E)",
+        )
+    };
+    if values.next().is_some() {
+        return Err(bad());
+    }
+    let key = v.to_str().map_err(|_| bad())?;
+    if key.is_empty() || key.len() > 200 || !key.bytes().all(|b| (0x21..=0x7e).contains(&b)) {
+        return Err(bad());
+    }
+    Ok(Some(key.to_string()))
+}
+
+/// SHA-256 (hex) of a sweep request's canonical JSON (keys sorted, no whitespace), so that the
+/// same request with its keys in another order or laid out differently is the same request.
+fn request_sha256(req: &SweepRequest) -> AppResult<String> {
+    let v = serde_json::to_value(req).map_err(|e| AppError::Internal(e.to_string()))?;
+    Ok(canonical::sha256_hex(&canonical::json(&v)))
+}
+
+/// The sweep already created under `key`, if any: 200 with it when its request hash is `hash`,
+/// a 409 naming `Idempotency-Key` when it is another request's.
+async fn replay(
+    conn: &mut sqlx::SqliteConnection,
+    key: &str,
+    hash: &str,
+) -> AppResult<Option<SweepCreated>> {
+    let row: Option<(i64, i64, i64, Option<String>)> = sqlx::query_as(
+        "SELECT id, points, jobs, request_sha256 FROM sweeps WHERE idempotency_key = ?1",
+    )
+    .bind(key)
+    .fetch_optional(&mut *conn)
+    .await?;
+    match row {
+        None => Ok(None),
+        Some((id, points, jobs, stored)) if stored.as_deref() == Some(hash) => {
+            Ok(Some(SweepCreated {
+                id,
+                points: points as u64,
+                jobs: jobs as u64,
+            }))
+        }
+        Some((id, ..)) => Err(AppError::ConflictOn {
+            code: "idempotency_key_reused",
+            field: IDEMPOTENCY_KEY.into(),
+            message: format!(
+                "this Idempotency-Key was used for sweep {id} with a different request body; \
+                 use a new key for a new sweep"
+            ),
+        }),
+    }
+}
+
 /// Submit a sweep: validate the base scene and every point, then write the sweep, its points
-/// and all its jobs in one transaction.
+/// and all its jobs in one transaction. With an `Idempotency-Key`, a repeated submission of the
+/// same request answers the sweep it created (200) and queues nothing.
 #[utoipa::path(post, path = "/api/v1/sweeps", tag = "sweeps",
     request_body = SweepRequest,
+    params(("Idempotency-Key" = Option<String>, Header, min_length = 1, max_length = 200, pattern = r"^[!-~]{1,200}$",
+        description = "Optional. 1 to 200 visible ASCII characters naming this submission. The sweep keeps \
+            the key and a hash of the request (its canonical JSON). The same key with the same request \
+            answers 200 with the sweep it created and queues nothing; the same key with another request \
+            is a 409 naming `Idempotency-Key`. `grainfrac-server --submit` sends a SHA-256 of the sweep \
+            file's request, so restarting it on the same database does not queue the sweep twice.")),
     security(("submitter" = [])),
     responses((status = 201, description = "the sweep and its jobs are queued", body = SweepCreated),
-              (status = 422, description = "invalid scene, unknown axis path or rejected value, naming the field", body = ErrorBody),
+              (status = 200, description = "a sweep was already created with this Idempotency-Key and the same request: that sweep, nothing new queued", body = SweepCreated),
+              (status = 409, description = "this Idempotency-Key was used with a different request (code `idempotency_key_reused`, field `Idempotency-Key`)", body = ErrorBody),
+              (status = 422, description = "invalid scene, unknown axis path or rejected value, or a malformed Idempotency-Key, naming the field", body = ErrorBody),
               (status = 400, description = "malformed JSON", body = ErrorBody),
               (status = 401, description = "missing or wrong submitter token", body = ErrorBody),
               (status = 413, description = "body too large", body = ErrorBody)))]
 #[tracing::instrument(name = "submit_sweep", skip_all, fields(sweep, name = %req.name))]
 pub async fn submit(
     State(state): State<AppState>,
+    headers: HeaderMap,
     ApiJson(req): ApiJson<SweepRequest>,
 ) -> AppResult<(StatusCode, Json<SweepCreated>)> {
+    let key = idempotency_key(&headers)?;
+    let hash = key.as_ref().map(|_| request_sha256(&req)).transpose()?;
+    if let (Some(key), Some(hash)) = (&key, &hash) {
+        let mut conn = state.db.reader.acquire().await?;
+        if let Some(done) = replay(&mut conn, key, hash).await? {
+            tracing::Span::current().record("sweep", done.id);
+            tracing::info!("sweep already submitted under this Idempotency-Key");
+            return Ok((StatusCode::OK, Json(done)));
+        }
+    }
     if req.name.trim().is_empty() || req.name.chars().count() > 200 {
         return Err(AppError::invalid(
             "invalid_field",
@@ -198,7 +286,25 @@ pub async fn submit(
         max_attempts: state.max_attempts,
     };
     let mut tx = state.db.begin_write().await?;
+    if let (Some(key), Some(hash)) = (&key, &hash) {
+        // A concurrent submission with the same key may have committed since the check above;
+        // the write lock is held from here on, so this second look is the final one.
+        if let Some(done) = replay(&mut tx, key, hash).await? {
+            tx.rollback().await?;
+            tracing::Span::current().record("sweep", done.id);
+            tracing::info!("sweep already submitted under this Idempotency-Key");
+            return Ok((StatusCode::OK, Json(done)));
+        }
+    }
     let id = insert_sweep(&mut tx, &new, now_ms()).await?;
+    if key.is_some() {
+        sqlx::query("UPDATE sweeps SET idempotency_key = ?2, request_sha256 = ?3 WHERE id = ?1")
+            .bind(id)
+            .bind(&key)
+            .bind(&hash)
+            .execute(&mut *tx)
+            .await?;
+    }
     tx.commit().await?;
     tracing::Span::current().record("sweep", id);
     tracing::info!(points = n_points, jobs = n_jobs, "sweep submitted");

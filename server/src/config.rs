@@ -50,11 +50,13 @@ pub struct Config {
     #[arg(long, env = "GRAINFRAC_LOCAL_WORKERS", default_value_t = 0)]
     pub local_workers: u32,
     /// Submit this sweep file once listening (a sweep request; a string `scene` is a scene file
-    /// relative to it).
+    /// relative to it). It is sent with an Idempotency-Key hashed from the request, so the same
+    /// file on the same database is not queued twice: a restart watches the existing sweep.
     #[arg(long, value_name = "SWEEP.json")]
     pub submit: Option<PathBuf>,
-    /// With --submit: wait until that sweep is done, print its statistics table and the
-    /// dashboard URL, then shut down (exit code 1 if a job failed).
+    /// With --submit: wait until that sweep is done, write sweep-<id>-results.csv beside the
+    /// database, print its statistics table and where the results are on stdout (progress and
+    /// logs on stderr), then shut down (exit code 1 if a job failed).
     #[arg(long, requires = "submit")]
     pub exit_when_done: bool,
 }

@@ -1,12 +1,17 @@
 //! `grainfrac-server`: the sweep API (see the README). Parses flags, sets up logging, binds the
 //! socket and runs [`grainfrac_server::serve`] until SIGINT or SIGTERM.
 
+use std::io::IsTerminal;
+
 use clap::Parser;
 use grainfrac_server::Config;
 
 #[tokio::main]
 async fn main() {
+    // Logs go to stderr, coloured only on a terminal: stdout is the `--exit-when-done` table.
     tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| "info,sqlx=warn,tower_http=info".into()),

@@ -435,3 +435,134 @@ pub async fn one_at_a_time() -> tokio::sync::MutexGuard<'static, ()> {
     static LOCK: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
     LOCK.lock().await
 }
+
+/// What `grainfrac-server --submit FILE --exit-when-done` printed, split as a researcher's pipe
+/// sees it.
+#[derive(Debug, Clone)]
+pub struct ExitWhenDone {
+    /// The exit status.
+    pub status: std::process::ExitStatus,
+    /// stdout: the statistics table, then where the results are.
+    pub stdout: String,
+    /// stderr: progress and logs.
+    pub stderr: String,
+    /// The whole run, seconds.
+    pub wall_s: f64,
+}
+
+impl ExitWhenDone {
+    /// Run the server binary with `args` (plus `--exit-when-done`) from the repository root,
+    /// stdout and stderr on pipes (not terminals), `RUST_LOG=info` so that there are log lines
+    /// to find; killed past `limit`.
+    pub fn run(args: &[String], limit: Duration) -> ExitWhenDone {
+        let t = Instant::now();
+        let mut child = Command::new(bin("grainfrac-server"))
+            .current_dir(repo())
+            .args(args)
+            .arg("--exit-when-done")
+            .env("RUST_LOG", "info,sqlx=warn,tower_http=warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn grainfrac-server");
+        // Drain both pipes while it runs, so a full pipe cannot stall it.
+        let mut out_pipe = child.stdout.take().unwrap();
+        let mut err_pipe = child.stderr.take().unwrap();
+        let out = std::thread::spawn(move || {
+            let mut b = Vec::new();
+            std::io::Read::read_to_end(&mut out_pipe, &mut b).unwrap();
+            b
+        });
+        let err = std::thread::spawn(move || {
+            let mut b = Vec::new();
+            std::io::Read::read_to_end(&mut err_pipe, &mut b).unwrap();
+            b
+        });
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if t.elapsed() > limit {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!(
+                    "grainfrac-server --exit-when-done did not finish within {limit:?}; stderr:\n{}",
+                    String::from_utf8_lossy(&err.join().unwrap())
+                );
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        let (out, err) = (out.join().unwrap(), err.join().unwrap());
+        for (name, bytes) in [("stdout", &out), ("stderr", &err)] {
+            assert!(
+                !bytes.contains(&0x1b),
+                "{name} is a pipe, yet holds ANSI escapes:\n{}",
+                String::from_utf8_lossy(bytes)
+            );
+        }
+        ExitWhenDone {
+            status,
+            stdout: String::from_utf8(out).expect("stdout is UTF-8"),
+            stderr: String::from_utf8(err).expect("stderr is UTF-8"),
+            wall_s: t.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Check the split: stdout holds the statistics table, its footnote and the lines saying
+    /// where the results are, and nothing else (no log or progress line); stderr holds the
+    /// logs and the progress. Returns the table (stdout up to the blank line before the results
+    /// lines).
+    pub fn check_split(&self) -> String {
+        let (out, err) = (&self.stdout, &self.stderr);
+        let ctx = format!("stdout:\n{out}\nstderr:\n{err}");
+        let (table, place) = out
+            .split_once("\n\nresults of sweep ")
+            .unwrap_or_else(|| panic!("no results lines after the table\n{ctx}"));
+        let mut lines = table.lines();
+        assert!(
+            lines.next().is_some_and(|h| h.starts_with("point ")),
+            "stdout starts with the table's header\n{ctx}"
+        );
+        for l in lines {
+            assert!(
+                l.contains('=') || l.starts_with("point ") || l.starts_with("* not meaningful"),
+                "not a table line on stdout: {l:?}\n{ctx}"
+            );
+        }
+        for l in place.lines().skip(1) {
+            assert!(
+                l.starts_with("  "),
+                "not a results line on stdout: {l:?}\n{ctx}"
+            );
+        }
+        for needle in [
+            " INFO ",
+            " WARN ",
+            "listening",
+            "local workers",
+            "submitted sweep",
+            " done (",
+            "dashboard",
+        ] {
+            assert!(!out.contains(needle), "{needle:?} on stdout\n{ctx}");
+        }
+        assert!(
+            err.contains(" INFO ") && err.contains("grainfrac-server listening"),
+            "the logs go to stderr\n{ctx}"
+        );
+        assert!(err.contains(" done ("), "progress goes to stderr\n{ctx}");
+        table.to_string() + "\n"
+    }
+
+    /// The value of the `  NAME: value` results line on stdout.
+    pub fn place(&self, name: &str) -> String {
+        let prefix = format!("  {name}:");
+        self.stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(&prefix))
+            .unwrap_or_else(|| panic!("no {prefix:?} line on stdout:\n{}", self.stdout))
+            .trim()
+            .to_string()
+    }
+}

@@ -268,16 +268,18 @@ async fn submit_and_watch(
     };
     let stats: Value = serde_json::from_str(&get_text("/stats".into()).await?)
         .map_err(|e| format!("statistics: {e}"))?;
-    // The export, byte for byte as the server answers it.
-    let csv = get_text("/results?format=csv".into()).await?;
-    let csv_path = place.csv_path(created.id);
-    std::fs::write(&csv_path, &csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
     eprintln!(
         "sweep {}: {} succeeded, {} failed, {} cancelled; watched for {wall:.1} s",
         created.id, status.counts.succeeded, status.counts.failed, status.counts.cancelled,
     );
-    let rows = csv.lines().count().saturating_sub(1);
+    // The table first: it is still printed when the CSV cannot be written.
     print!("{}", stats_table(&stats));
+    // The export, byte for byte as the server answers it.
+    let csv = get_text("/results?format=csv".into()).await?;
+    let csv_path = place.csv_path(created.id);
+    std::fs::write(&csv_path, &csv)
+        .map_err(|e| format!("cannot write the results CSV {}: {e}", csv_path.display()))?;
+    let rows = csv.lines().count().saturating_sub(1);
     print!("{}", results_lines(&place, created.id, &csv_path, rows));
     if status.counts.failed > 0 {
         DEMO_FAILED.store(true, Ordering::SeqCst);

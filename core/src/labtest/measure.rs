@@ -18,8 +18,11 @@
 //!   sample after ε_cv's pre-peak maximum at which it has fallen below that maximum by more than
 //!   [`CVS_DEPARTURE_FRACTION`] of the elastic volumetric strain at the peak, σ_peak(1 − ν')/M.
 //!   The maximum alone would not do: ε_cv is stationary where the stress-strain slope equals the
-//!   fitted M, i.e. near 50 % of the peak, for any concave curve. The peak stress when ε_cv never
-//!   departs before the peak; null for tests without E, ν and a volumetric strain.
+//!   fitted M, i.e. near 50 % of the peak, for any concave curve. The maximum is sought from the
+//!   first sample of the tangent window on, so that the loading ramp's transient (strain before
+//!   the load arrives) is not taken for a plateau; this method therefore cannot place CI below
+//!   that window (about 40 % of the peak). The peak stress when ε_cv never departs before the
+//!   peak; null for tests without E, ν and a volumetric strain.
 //! - **CI, second estimate**: the lateral-strain response of Nicksiar & Martin (2012): the stress
 //!   at which the lateral strain falls furthest below the straight line from the first sample to
 //!   the lateral strain at CD (at the peak when there is no CD).
@@ -145,8 +148,11 @@ pub fn measure(curve: &Curve, spec: MeasureSpec) -> Measurements {
     m.peak_stress_mpa = peak;
     m.strain_at_peak = pts[peak_index].axial_strain;
 
+    // First sample of the tangent window: where the crack volumetric strain's plateau is sought.
+    let mut window_start = 0;
     if spec.elastic_constants && peak > 0.0 {
         let w = tangent_window(&stress, peak_index, peak);
+        window_start = w.first().copied().unwrap_or(0);
         let ea: Vec<f64> = w.iter().map(|&i| pts[i].axial_strain).collect();
         let s: Vec<f64> = w.iter().map(|&i| stress[i]).collect();
         let el: Vec<f64> = w.iter().map(|&i| pts[i].lateral_strain).collect();
@@ -189,7 +195,7 @@ pub fn measure(curve: &Curve, spec: MeasureSpec) -> Measurements {
             m.crack_damage_index = Some(j);
         }
         if spec.elastic_constants && m.tangent_slope_mpa > 0.0 && peak > 0.0 {
-            let i = cvs_departure(curve, &stress, peak_index, &m);
+            let i = cvs_departure(curve, &stress, (window_start, peak_index), &m);
             m.crack_initiation_index = Some(i);
             m.crack_initiation_mpa = Some(stress[i]);
             let reference = m.crack_damage_index.unwrap_or(peak_index).min(peak_index);
@@ -199,16 +205,22 @@ pub fn measure(curve: &Curve, spec: MeasureSpec) -> Measurements {
     m
 }
 
-/// The sample of crack initiation by the crack volumetric strain (see the module docs); the peak
-/// sample when it does not depart before the peak.
-fn cvs_departure(curve: &Curve, stress: &[f64], peak_index: usize, m: &Measurements) -> usize {
+/// The sample of crack initiation by the crack volumetric strain (see the module docs): its
+/// maximum is sought from `from` (the tangent window's first sample) to the peak, then the first
+/// sample after it that falls below it by the tolerance; the peak sample when none does.
+fn cvs_departure(
+    curve: &Curve,
+    stress: &[f64],
+    (from, peak_index): (usize, usize),
+    m: &Measurements,
+) -> usize {
     let pts = &curve.points;
     let per_mpa = (1.0 - m.lateral_ratio) / m.tangent_slope_mpa;
     // Offsets (the confinement stage of biaxial) do not matter: only differences of ε_cv do.
     let cvs = |i: usize| pts[i].volumetric_strain - stress[i] * per_mpa;
     let tolerance = CVS_DEPARTURE_FRACTION * m.peak_stress_mpa * per_mpa.abs();
-    let mut top = 0;
-    for i in 0..=peak_index {
+    let mut top = from;
+    for i in from..=peak_index {
         if cvs(i) > cvs(top) {
             top = i;
         }
@@ -422,6 +434,25 @@ mod tests {
         };
         let r = measure(&c, spec);
         assert_eq!(r.crack_initiation_mpa, Some(r.peak_stress_mpa));
+        // The same after a loading-ramp transient in which the load rises to 10 MPa before the
+        // specimen strains: ε_cv first falls, which is no crack initiation.
+        let mut t = Curve::default();
+        for i in 0..100 {
+            t.points.push(CurvePoint {
+                time_s: i as f64,
+                axial_stress_mpa: 10.0 * i as f64 / 100.0,
+                ..CurvePoint::default()
+            });
+        }
+        for p in &c.points {
+            t.points.push(CurvePoint {
+                time_s: p.time_s + 100.0,
+                axial_stress_mpa: p.axial_stress_mpa + 10.0,
+                ..*p
+            });
+        }
+        let r = measure(&t, spec);
+        assert_eq!(r.crack_initiation_mpa, Some(r.peak_stress_mpa), "{r:?}");
     }
 
     #[test]

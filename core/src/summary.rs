@@ -229,6 +229,14 @@ pub struct Summary {
     pub crack_states: CrackStates,
     /// Energy budget at the end of the run.
     pub energy: EnergyBudget,
+    /// The largest energy balance error of the curve samples (those with at least 1 % of the
+    /// final work put in), –: the end of a run can hide a larger error on the way.
+    #[serde(default)]
+    pub max_balance_error: f64,
+    /// The largest kinetic energy over work put in of the samples up to the peak (the same
+    /// samples), –: a quasi-static check of the loading.
+    #[serde(default)]
+    pub max_kinetic_ratio_before_peak: f64,
     /// Why the run ended: `post_peak_drop`, `max_axial_strain`, `cancelled`, ...
     #[cfg_attr(feature = "openapi", schema(value_type = String))]
     pub stopped_because: StopReason,

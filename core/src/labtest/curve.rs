@@ -41,10 +41,19 @@ pub struct CurvePoint {
     pub platen_force_n: f64,
     /// Kinetic energy at the last energy monitor, J per metre.
     pub kinetic_j: f64,
+    /// Work put in (external work plus initial energy) at the last energy monitor, J per metre.
+    pub external_j: f64,
+    /// Energy balance error at the last energy monitor (docs/physics.md §7.8), –.
+    pub balance_error: f64,
 }
 
+/// Samples whose work put in is below this fraction of the run's final work are left out of
+/// [`Curve::max_balance_error`] and [`Curve::max_kinetic_ratio`]: at the start of a run both
+/// sides of the budget are near zero and their ratio is round-off.
+pub const ENERGY_CHECK_MIN_WORK_FRACTION: f64 = 0.01;
+
 /// Column names of `curve.csv`, in order (the five of docs/design.md §5.3 first).
-pub const CURVE_COLUMNS: [&str; 14] = [
+pub const CURVE_COLUMNS: [&str; 16] = [
     "time_s",
     "axial_strain",
     "lateral_strain",
@@ -59,11 +68,13 @@ pub const CURVE_COLUMNS: [&str; 14] = [
     "broken_mixed",
     "platen_force_n",
     "kinetic_j",
+    "external_j",
+    "balance_error",
 ];
 
 impl CurvePoint {
     /// The values in [`CURVE_COLUMNS`] order, as f64.
-    pub fn values(&self) -> [f64; 14] {
+    pub fn values(&self) -> [f64; 16] {
         [
             self.time_s,
             self.axial_strain,
@@ -79,6 +90,8 @@ impl CurvePoint {
             self.broken_mixed as f64,
             self.platen_force_n,
             self.kinetic_j,
+            self.external_j,
+            self.balance_error,
         ]
     }
 }
@@ -101,6 +114,34 @@ impl Curve {
             }
         }
         best
+    }
+
+    /// Samples that count for the energy checks: work put in at least
+    /// [`ENERGY_CHECK_MIN_WORK_FRACTION`] of the last sample's.
+    fn energy_checked(&self) -> impl Iterator<Item = (usize, &CurvePoint)> {
+        let floor = self.points.last().map_or(f64::INFINITY, |p| {
+            ENERGY_CHECK_MIN_WORK_FRACTION * p.external_j
+        });
+        self.points
+            .iter()
+            .enumerate()
+            .filter(move |(_, p)| p.external_j > 0.0 && p.external_j >= floor)
+    }
+
+    /// The largest energy balance error of the run's samples (0 without samples that count).
+    pub fn max_balance_error(&self) -> f64 {
+        self.energy_checked()
+            .map(|(_, p)| p.balance_error)
+            .fold(0.0, f64::max)
+    }
+
+    /// The largest kinetic energy over work put in of the samples up to `last` (the peak): a
+    /// quasi-static loading keeps it small (0 without samples that count).
+    pub fn max_kinetic_ratio(&self, last: usize) -> f64 {
+        self.energy_checked()
+            .take_while(|(i, _)| *i <= last)
+            .map(|(_, p)| p.kinetic_j / p.external_j)
+            .fold(0.0, f64::max)
     }
 
     /// One column by name (see [`CURVE_COLUMNS`]).
@@ -165,5 +206,29 @@ mod tests {
         assert_eq!(lines[2].split(',').nth(4), Some("1"));
         assert_eq!(c.peak_index(), Some(1));
         assert_eq!(c.column("broken_total").unwrap(), vec![0.0, 1.0, 2.0]);
+    }
+
+    #[test]
+    fn energy_checks_skip_the_start_and_stop_at_the_peak() {
+        let mut c = Curve::default();
+        // (work in, kinetic, balance error): the first sample's 50 % error is round-off at
+        // 0.1 % of the final work; the last sample is after the peak.
+        for (w, k, e) in [
+            (0.001, 0.0005, 0.5),
+            (0.2, 0.02, 0.01),
+            (0.5, 0.01, 0.003),
+            (1.0, 0.5, 0.02),
+        ] {
+            c.points.push(CurvePoint {
+                external_j: w,
+                kinetic_j: k,
+                balance_error: e,
+                ..CurvePoint::default()
+            });
+        }
+        assert_eq!(c.max_balance_error(), 0.02);
+        assert_eq!(c.max_kinetic_ratio(2), 0.02 / 0.2);
+        assert_eq!(c.max_kinetic_ratio(3), 0.5);
+        assert_eq!(Curve::default().max_balance_error(), 0.0);
     }
 }

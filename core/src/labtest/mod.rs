@@ -316,6 +316,8 @@ fn summarize(
             broken,
         ),
         energy: solver.energy(),
+        max_balance_error: curve.max_balance_error(),
+        max_kinetic_ratio_before_peak: curve.max_kinetic_ratio(m.peak_index),
         stopped_because,
         scene: scene.to_value(),
         core_version: CORE_VERSION.to_string(),

@@ -188,6 +188,7 @@ impl<'a> Sampler<'a> {
         let axial = frame.axial_strain(solver);
         let lateral = frame.lateral_strain(solver, solver.mesh());
         let counts = solver.crack_counts();
+        let energy = solver.energy();
         let mut by_mode = [0u64; 3];
         for b in solver.broken_joints() {
             by_mode[b.mode as usize - 1] += 1;
@@ -206,7 +207,9 @@ impl<'a> Sampler<'a> {
             broken_mode_ii: by_mode[1],
             broken_mixed: by_mode[2],
             platen_force_n: force,
-            kinetic_j: solver.energy().kinetic_j,
+            kinetic_j: energy.kinetic_j,
+            external_j: energy.external_j + solver.initial_energy_j(),
+            balance_error: energy.balance_error,
         };
         self.curve.points.push(point);
         if self.hdf5 && self.samples.is_multiple_of(self.snap_stride) {

@@ -26,6 +26,35 @@ pub enum Command {
     Run(RunArgs),
     /// Speed against error of the numerical knobs: DIR/study.csv, study.md, study.svg.
     Study(StudyArgs),
+    /// Many realizations checked for energy growth and balance: DIR/soak.csv, soak.md, and
+    /// the files of every failing run.
+    Soak(SoakArgs),
+}
+
+/// Arguments of `soak`.
+#[derive(Debug, Args)]
+pub struct SoakArgs {
+    /// The scene (JSON, "version": 1); its `seed` and `realization` are replaced.
+    pub scene: PathBuf,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seeds to run: one (`2`) or an inclusive range (`2..5`).
+    #[arg(long, default_value = "2")]
+    pub seeds: String,
+    /// Realizations 0..N of each seed.
+    #[arg(long, default_value_t = 10)]
+    pub realizations: u64,
+    /// Runs at once.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Solver threads per run.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// A run fails when its energy balance error exceeds this fraction at any energy monitor
+    /// (with at least 1 % of the final work put in).
+    #[arg(long, default_value_t = 0.005)]
+    pub max_balance_error: f64,
 }
 
 /// Arguments of `study`.

@@ -5,6 +5,7 @@
 //! enum variant and one module.
 
 pub mod backoff;
+pub mod batch;
 pub mod cli;
 pub mod client;
 pub mod logging;
@@ -14,6 +15,7 @@ pub mod pull_cmd;
 pub mod run_cmd;
 pub mod runner;
 pub mod shutdown;
+pub mod soak_cmd;
 pub mod study_cmd;
 
 use std::process::ExitCode;
@@ -57,6 +59,7 @@ pub fn run_cli(cli: Cli) -> ExitCode {
         Some(Command::Mesh(args)) => mesh_cmd::run(&args),
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::Study(args)) => study_cmd::run(&args),
+        Some(Command::Soak(args)) => soak_cmd::run(&args),
         None => match cli.pull.server {
             Some(_) => pull_cmd::run(&cli.pull),
             None => Err(CliError::BadInput(

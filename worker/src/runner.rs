@@ -120,7 +120,7 @@ impl Runner for CoreRunner {
             progress: Some(Box::new(move |p: &Progress| {
                 progress_of.set_progress(p.fraction)
             })),
-            max_steps: None,
+            ..RunOptions::default()
         };
         match run_scene(&scene, options) {
             Ok(r)

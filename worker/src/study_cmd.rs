@@ -40,6 +40,7 @@ use grainfrac_core::output::write_results;
 use grainfrac_core::summary::Summary;
 
 use crate::CliError;
+use crate::batch::run_parallel;
 use crate::cli::StudyArgs;
 use crate::run_cmd::{check_outputs, init_logging, load_scene};
 
@@ -178,81 +179,52 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     let build = build_id()?;
     let build = build.as_str();
 
-    // A shared queue of plan indices; each of `jobs` runners takes the next one.
-    let next = Mutex::new(0usize);
-    let rows: Vec<Mutex<Option<StudyRow>>> = planned.iter().map(|_| Mutex::new(None)).collect();
-    let out_dirs: Vec<PathBuf> = planned.iter().map(|p| args.out.join(&p.name)).collect();
     let write_error = Mutex::new(None::<String>);
-    std::thread::scope(|scope| {
-        for _ in 0..args.jobs {
-            scope.spawn(|| {
-                let pool = match rayon::ThreadPoolBuilder::new()
-                    .num_threads(args.threads)
-                    .build()
-                {
-                    Ok(p) => p,
-                    Err(e) => {
-                        *write_error.lock().unwrap() = Some(format!("thread pool: {e}"));
-                        return;
+    let out_dirs: Vec<PathBuf> = planned.iter().map(|p| args.out.join(&p.name)).collect();
+    let rows = run_parallel(planned.len(), args.jobs, args.threads, |i| {
+        let p = &planned[i];
+        let row = |summary, note| StudyRow {
+            axis: p.axis.clone(),
+            factor: p.factor,
+            value: p.value,
+            summary,
+            note,
+        };
+        let previous = match &p.scene {
+            Ok(s) if args.resume => previous_run(&out_dirs[i], s, build),
+            _ => None,
+        };
+        match &p.scene {
+            Err(e) => row(None, format!("skipped: {e}")),
+            Ok(_) if previous.is_some() => {
+                tracing::info!(axis = p.axis.as_str(), factor = p.factor, "reused");
+                row(previous, p.note.clone())
+            }
+            Ok(s) => {
+                tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
+                match run_scene(s, RunOptions::default()) {
+                    Ok(r) => {
+                        let written = write_results(&out_dirs[i], &r, s)
+                            .map_err(|e| e.to_string())
+                            .and_then(|_| {
+                                fs::write(out_dirs[i].join(BUILD_FILE), build)
+                                    .map_err(|e| e.to_string())
+                            });
+                        if let Err(e) = written {
+                            *write_error.lock().unwrap() =
+                                Some(format!("{}: {e}", out_dirs[i].display()));
+                        }
+                        row(Some(r.summary), p.note.clone())
                     }
-                };
-                loop {
-                    let i = {
-                        let mut n = next.lock().unwrap();
-                        let i = *n;
-                        *n += 1;
-                        i
-                    };
-                    let Some(p) = planned.get(i) else { break };
-                    let row = |summary, note| StudyRow {
-                        axis: p.axis.clone(),
-                        factor: p.factor,
-                        value: p.value,
-                        summary,
-                        note,
-                    };
-                    let previous = match &p.scene {
-                        Ok(s) if args.resume => previous_run(&out_dirs[i], s, build),
-                        _ => None,
-                    };
-                    let r = match &p.scene {
-                        Err(e) => row(None, format!("skipped: {e}")),
-                        Ok(_) if previous.is_some() => {
-                            tracing::info!(axis = p.axis.as_str(), factor = p.factor, "reused");
-                            row(previous, p.note.clone())
-                        }
-                        Ok(s) => {
-                            tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
-                            match pool.install(|| run_scene(s, RunOptions::default())) {
-                                Ok(r) => {
-                                    let written = write_results(&out_dirs[i], &r, s)
-                                        .map_err(|e| e.to_string())
-                                        .and_then(|_| {
-                                            fs::write(out_dirs[i].join(BUILD_FILE), build)
-                                                .map_err(|e| e.to_string())
-                                        });
-                                    if let Err(e) = written {
-                                        *write_error.lock().unwrap() =
-                                            Some(format!("{}: {e}", out_dirs[i].display()));
-                                    }
-                                    row(Some(r.summary), p.note.clone())
-                                }
-                                Err(e) => row(None, format!("failed: {e}")),
-                            }
-                        }
-                    };
-                    *rows[i].lock().unwrap() = Some(r);
+                    Err(e) => row(None, format!("failed: {e}")),
                 }
-            });
+            }
         }
-    });
+    })
+    .map_err(CliError::Failed)?;
     if let Some(e) = write_error.into_inner().unwrap() {
         return Err(CliError::Failed(e));
     }
-    let rows: Vec<StudyRow> = rows
-        .into_iter()
-        .filter_map(|r| r.into_inner().unwrap())
-        .collect();
     let reference = rows[0]
         .summary
         .clone()

@@ -101,6 +101,9 @@ pub struct RunOptions<'a> {
     pub progress: Option<Box<ProgressFn<'a>>>,
     /// Stop after this many steps (`stopped_because = "max_steps"`).
     pub max_steps: Option<u64>,
+    /// Solver hooks that watch the run, asked after the sampler every step (e.g. an energy
+    /// trace). They must only observe: a hook that applies loads or stops changes the result.
+    pub observers: Vec<&'a mut dyn Hook>,
 }
 
 impl std::fmt::Debug for RunOptions<'_> {
@@ -109,6 +112,7 @@ impl std::fmt::Debug for RunOptions<'_> {
             .field("cancel", &self.cancel)
             .field("progress", &self.progress.is_some())
             .field("max_steps", &self.max_steps)
+            .field("observers", &self.observers.len())
             .finish()
     }
 }
@@ -218,8 +222,11 @@ pub fn run_scene(scene: &Scene, mut options: RunOptions<'_>) -> Result<RunResult
         options.progress.take(),
         rules,
     );
-    let hook: &mut dyn Hook = &mut sampler;
-    let stopped_because = match solver.run_with(u64::MAX, &mut [hook])? {
+    let mut hooks: Vec<&mut dyn Hook> = vec![&mut sampler];
+    for o in options.observers.iter_mut() {
+        hooks.push(&mut **o);
+    }
+    let stopped_because = match solver.run_with(u64::MAX, &mut hooks)? {
         RunEnd::Stopped(reason) => reason,
         // u64::MAX steps: a stop rule always fires first (max_axial_strain at the latest).
         RunEnd::Completed => StopReason::MaxSteps,

@@ -1,0 +1,101 @@
+//! `grainfrac-worker soak` through the real binary: a small soak that passes (and so fails on
+//! any energy growth or a balance error above 0.5 % in these tiny specimens on two seeds), one
+//! whose limit no run can meet (every run's files kept, with its first anomaly), and bad input.
+
+use std::path::Path;
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
+
+fn scene() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/tiny-ucs.json"))
+}
+
+fn soak(out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let o = Command::new(BIN)
+        .arg("soak")
+        .arg(scene())
+        .arg("--out")
+        .arg(out)
+        .args(["--seeds", "2..3", "--realizations", "2", "--jobs", "2"])
+        .args(extra)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_small_soak_on_two_seeds_closes_its_energy_books() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("soak");
+    let (code, stdout, stderr) = soak(&out, &[]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let csv = std::fs::read_to_string(out.join("soak.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 5, "{csv}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for l in &lines[1..] {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!(f[col("passed")], "yes", "{l}");
+        let max: f64 = f[col("balance_error_max")].parse().unwrap();
+        let end: f64 = f[col("balance_error_end")].parse().unwrap();
+        assert!(max >= end && max <= 0.005, "{l}");
+        assert!(f[col("first_anomaly_step")].is_empty());
+    }
+    // Seeds 2 and 3, realizations 0 and 1, in that order.
+    let ids: Vec<(&str, &str)> = lines[1..]
+        .iter()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0], f[1])
+        })
+        .collect();
+    assert_eq!(ids, [("2", "0"), ("2", "1"), ("3", "0"), ("3", "1")]);
+    assert!(stdout.contains("4 of 4 runs passed"), "{stdout}");
+    assert!(!out.join("seed2_r0").exists(), "passing runs keep no files");
+}
+
+#[test]
+fn failing_runs_keep_their_files_and_first_anomaly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("soak");
+    let (code, _, stderr) = soak(&out, &["--max-balance-error", "1e-9"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("4 of 4 runs failed"), "{stderr}");
+    for run in ["seed2_r0", "seed2_r1", "seed3_r0", "seed3_r1"] {
+        let d = out.join(run);
+        assert!(d.join("summary.json").exists(), "{run}");
+        let a = std::fs::read_to_string(d.join("anomaly.txt")).unwrap();
+        let step: u64 = a
+            .lines()
+            .find_map(|l| l.strip_prefix("first anomaly at step "))
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(step > 0, "{a}");
+        assert!(a.contains("largest fracture jump"), "{a}");
+    }
+    assert!(out.join("soak.md").exists());
+}
+
+#[test]
+fn bad_seeds_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("soak");
+    let o = Command::new(BIN)
+        .arg("soak")
+        .arg(scene())
+        .arg("--out")
+        .arg(&out)
+        .args(["--seeds", "4..2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
+    assert!(!out.exists());
+}

@@ -21,6 +21,9 @@ use super::svg::{crack_colour, escape};
 use crate::labtest::{Curve, CurvePoint};
 use crate::topology::BoundaryKind;
 
+/// The crack rate is drawn over about this many strain intervals.
+pub const RATE_INTERVALS: usize = 80;
+
 /// At most this many curve samples are drawn (plus the peak, the first crack and the last
 /// sample, which are always kept).
 pub const MAX_PLOTTED_POINTS: usize = 600;
@@ -420,8 +423,16 @@ pub fn cracks_svg(curve: &Curve, title: &str, markers: StressMarkers) -> String 
         }
     }
 
-    // The crack rate over the bands, scaled so that its maximum fills the panel.
-    let rate = crack_rate(curve, &idx);
+    // The crack rate over the bands, scaled so that its maximum fills the panel; over about
+    // [`RATE_INTERVALS`] intervals of the plotted samples, so that single breaks do not spike.
+    let stride = idx.len().div_ceil(RATE_INTERVALS).max(1);
+    let mut coarse: Vec<usize> = idx.iter().copied().step_by(stride).collect();
+    if let Some(&last) = idx.last()
+        && coarse.last() != Some(&last)
+    {
+        coarse.push(last);
+    }
+    let rate = crack_rate(curve, &coarse);
     let rate_max = rate.iter().map(|r| r.1).fold(0.0, f64::max);
     if rate_max > 0.0 {
         let mut d = String::new();
@@ -494,7 +505,7 @@ pub fn cracks_svg(curve: &Curve, title: &str, markers: StressMarkers) -> String 
     if rate_max > 0.0 {
         let _ = writeln!(
             out,
-            "<line x1=\"{lx:.2}\" y1=\"{0:.2}\" x2=\"{1:.2}\" y2=\"{0:.2}\" stroke=\"#111111\"/><text x=\"{2:.2}\" y=\"{ly:.2}\">crack rate, max {3:.0} joints per 0.01 %</text>",
+            "<line x1=\"{lx:.2}\" y1=\"{0:.2}\" x2=\"{1:.2}\" y2=\"{0:.2}\" stroke=\"#111111\"/><text x=\"{2:.2}\" y=\"{ly:.2}\">crack rate (max {3:.0} per 0.01 %)</text>",
             ly - 4.0,
             lx + 14.0,
             lx + 20.0,
@@ -575,7 +586,7 @@ mod tests {
         assert_eq!(rate[50], (51, n as f64 / de(50)));
         assert!((rate[50].1 * 2e-5 - n as f64).abs() < 1e-9);
         let svg = cracks_svg(&c, "t", markers());
-        assert!(svg.contains("crack rate, max"), "{svg}");
+        assert!(svg.contains("crack rate (max"), "{svg}");
     }
 
     #[test]

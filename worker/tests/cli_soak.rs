@@ -8,7 +8,10 @@ use std::process::Command;
 const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
 
 fn scene() -> &'static Path {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/tiny-ucs.json"))
+    Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/tiny-ucs.json"
+    ))
 }
 
 fn soak(out: &Path, extra: &[&str]) -> (i32, String, String) {

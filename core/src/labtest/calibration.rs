@@ -72,6 +72,16 @@ impl StrengthScaling {
         friction_add_deg: 15.0,
     };
 
+    /// The conventional model's own calibration (`grains.model = "none"`): every law of the
+    /// granite scenes × 0.858 in strength, the ratio of the GBM's UCS to the conventional
+    /// model's with the GBM's laws (205.8 / 239.8 MPa, realizations 0–9 and 0–4). It gave a UCS
+    /// of 207.7 ± 4.3 MPa over realizations 0–9 (README, "GBM against conventional FDEM").
+    pub const CONVENTIONAL: StrengthScaling = StrengthScaling {
+        tensile: 0.858,
+        cohesion: 0.858,
+        friction_add_deg: 0.0,
+    };
+
     fn law(&self, j: &mut JointLaw) {
         j.tensile_strength_mpa *= self.tensile;
         j.cohesion_mpa *= self.cohesion;
@@ -136,6 +146,40 @@ mod tests {
                     "{a:?} vs shipped {b:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_conventional_scenes_are_their_own_calibration_of_the_granite() {
+        for (granite, conventional) in [
+            (
+                include_str!("../../../scenes/ucs-granite.json"),
+                include_str!("../../../scenes/calibration/ucs-conventional.json"),
+            ),
+            (
+                include_str!("../../../scenes/brazilian-granite.json"),
+                include_str!("../../../scenes/calibration/brazilian-conventional.json"),
+            ),
+        ] {
+            let mut s = scene(granite);
+            StrengthScaling::CONVENTIONAL.apply(&mut s);
+            let c = scene(conventional);
+            assert_eq!(c.grains.model, crate::scene::GrainModel::None);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+            for (a, b) in laws(&s).iter().zip(laws(&c)) {
+                assert!(
+                    close(a.tensile_strength_mpa, b.tensile_strength_mpa)
+                        && close(a.cohesion_mpa, b.cohesion_mpa)
+                        && close(a.friction_angle_deg, b.friction_angle_deg)
+                        && close(a.fracture_energy_i_j_m2, b.fracture_energy_i_j_m2)
+                        && close(a.fracture_energy_ii_j_m2, b.fracture_energy_ii_j_m2),
+                    "{a:?} vs {b:?}"
+                );
+            }
+            // Everything else is the granite scene's.
+            s.grains.model = c.grains.model;
+            (s.phases, s.boundaries) = (c.phases.clone(), c.boundaries.clone());
+            assert_eq!(s, c);
         }
     }
 

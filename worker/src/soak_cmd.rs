@@ -13,7 +13,8 @@
 //! Writes `DIR/soak.csv` and `DIR/soak.md` (one row per run: seed, realization, stop reason,
 //! peak, balance error at the end and its maximum, kinetic over external work before the peak,
 //! the largest jump of each energy term, the first anomaly, wall time) and, for every failing
-//! run, its result files in `DIR/seed<S>_r<R>/` with `anomaly.txt`. Exits 1 when a run failed,
+//! run, its result files in `DIR/seed<S>_r<R>/` with `anomaly.txt` and `energy.csv` (the budget
+//! at every monitor). Exits 1 when a run failed,
 //! after writing everything.
 
 use std::fmt::Write as _;
@@ -56,6 +57,8 @@ pub struct Monitor {
     pub input_j: f64,
     /// Its balance error.
     pub balance_error: f64,
+    /// The budget's terms in [`TERMS`] order, J.
+    pub terms: [f64; 7],
 }
 
 /// A solver hook that records the energy budget at every monitor (it only observes).
@@ -90,6 +93,7 @@ impl EnergyTrace {
             step,
             input_j: b.external_j + s.initial_energy_j(),
             balance_error: b.balance_error,
+            terms: terms(&b),
         });
         (self.last_step, self.last) = (Some(step), b);
     }
@@ -283,6 +287,23 @@ pub fn run(args: &SoakArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `energy.csv` of a failing run: every monitor's step, work put in, terms and balance error.
+pub fn energy_csv(trace: &EnergyTrace) -> String {
+    let mut out = String::from("step,input_j");
+    for t in TERMS {
+        let _ = write!(out, ",{t}_j");
+    }
+    out.push_str(",balance_error\n");
+    for m in &trace.monitors {
+        let _ = write!(out, "{},{:e}", m.step, m.input_j);
+        for v in m.terms {
+            let _ = write!(out, ",{v:e}");
+        }
+        let _ = writeln!(out, ",{:e}", m.balance_error);
+    }
+    out
+}
+
 /// `anomaly.txt` of a failing run.
 fn anomaly(row: &SoakRow, limit: f64) -> String {
     let mut out = format!(
@@ -426,6 +447,7 @@ mod tests {
                 step,
                 input_j: input,
                 balance_error: err,
+                terms: [0.0; 7],
             });
         }
         assert_eq!(t.max_balance_error(), 0.007);

@@ -82,6 +82,9 @@ fn failing_runs_keep_their_files_and_first_anomaly() {
             .unwrap();
         assert!(step > 0, "{a}");
         assert!(a.contains("largest fracture jump"), "{a}");
+        let e = std::fs::read_to_string(d.join("energy.csv")).unwrap();
+        assert!(e.starts_with("step,input_j,external_j,"), "{e}");
+        assert!(e.lines().count() > 10);
     }
     assert!(out.join("soak.md").exists());
 }

@@ -14,8 +14,7 @@
 //! peak, balance error at the end and its maximum, kinetic over external work before the peak,
 //! the largest jump of each energy term, the first anomaly, wall time) and, for every failing
 //! run, its result files in `DIR/seed<S>_r<R>/` with `anomaly.txt` and `energy.csv` (the budget
-//! at every monitor). Exits 1 when a run failed,
-//! after writing everything.
+//! at every monitor). Exits 1 when a run failed, after writing everything.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -253,6 +252,7 @@ pub fn run(args: &SoakArgs) -> Result<(), CliError> {
                         dir.join("anomaly.txt"),
                         anomaly(&row, args.max_balance_error),
                     )
+                    .and_then(|_| fs::write(dir.join("energy.csv"), energy_csv(&row.trace)))
                     .map_err(|e| e.to_string())
                 });
             if let Err(e) = written {

@@ -126,8 +126,11 @@ async fn a_stored_result_keeps_every_column() {
         Some("host-3/slot-1")
     );
     assert_eq!(real("peak_stress_mpa"), s.peak_stress_mpa);
-    assert_eq!(real("youngs_modulus_gpa"), s.youngs_modulus_gpa);
-    assert_eq!(real("poisson_ratio"), s.poisson_ratio);
+    assert_eq!(
+        r.get::<Option<f64>, _>("youngs_modulus_gpa"),
+        s.youngs_modulus_gpa
+    );
+    assert_eq!(r.get::<Option<f64>, _>("poisson_ratio"), s.poisson_ratio);
     assert_eq!(real("strain_at_peak"), s.strain_at_peak);
     assert_eq!(
         r.get::<Option<f64>, _>("crack_initiation_mpa"),
@@ -227,29 +230,43 @@ async fn a_stored_result_keeps_every_column() {
 /// A row as (column name, value as JSON).
 type Named = Vec<(String, serde_json::Value)>;
 
-/// Every row of `point_stats` and of `point_values` of `sweep`, in key order (the value rows
-/// as their key and blobs, in bytes).
-async fn point_aggregates(db: &Db, sweep: i64) -> (Vec<Named>, Vec<Vec<u8>>) {
-    let stats = sqlx::query("SELECT * FROM point_stats WHERE sweep_id = ?1 ORDER BY point_id")
-        .bind(sweep)
-        .fetch_all(&db.reader)
-        .await
-        .unwrap();
-    let stats = stats
-        .iter()
+/// Every row of `table` of `sweep` in `order`, as named JSON values (integers, reals, text or
+/// null).
+async fn named_rows(db: &Db, table: &str, sweep: i64, order: &str) -> Vec<Named> {
+    let rows = sqlx::query(sqlx::AssertSqlSafe(format!(
+        "SELECT * FROM {table} WHERE sweep_id = ?1 ORDER BY {order}"
+    )))
+    .bind(sweep)
+    .fetch_all(&db.reader)
+    .await
+    .unwrap();
+    rows.iter()
         .map(|r| {
             r.columns()
                 .iter()
                 .map(|c| {
-                    let v = match r.try_get::<i64, _>(c.ordinal()) {
-                        Ok(n) => n.into(),
-                        Err(_) => r.get::<f64, _>(c.ordinal()).into(),
+                    let i = c.ordinal();
+                    let v: serde_json::Value = if let Ok(n) = r.try_get::<i64, _>(i) {
+                        n.into()
+                    } else if let Ok(x) = r.try_get::<f64, _>(i) {
+                        x.into()
+                    } else if let Ok(t) = r.try_get::<String, _>(i) {
+                        t.into()
+                    } else {
+                        assert!(r.get::<Option<f64>, _>(i).is_none(), "{}", c.name());
+                        serde_json::Value::Null
                     };
                     (c.name().to_string(), v)
                 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// Every row of `point_stats` and of `point_values` of `sweep`, in key order (the value rows
+/// as their key and blobs, in bytes).
+async fn point_aggregates(db: &Db, sweep: i64) -> (Vec<Named>, Vec<Vec<u8>>) {
+    let stats = named_rows(db, "point_stats", sweep, "point_id").await;
     let values = sqlx::query(
         "SELECT point_id, sweep_id, chunk, peak, e, nu FROM point_values WHERE sweep_id = ?1
          ORDER BY point_id, chunk",
@@ -300,8 +317,31 @@ async fn a_rebuild_equals_the_aggregates_kept_result_by_result() {
         s.cracks.interphase.mode_i = stored;
         s.cracks.homophase.mixed = 2 * stored + 1;
         s.cracks = s.cracks.with_total();
+        // Every third a Brazilian disc (no E, no ν); crack states present or not by turns,
+        // one with no joints and no cracks at all; two stop reasons.
+        if stored % 3 == 1 {
+            s.test = "brazilian".into();
+            s.youngs_modulus_gpa = None;
+            s.poisson_ratio = None;
+        }
+        let peak = s.peak_stress_mpa;
+        s.crack_states.peak = Some(common::crack_state(peak, stored));
+        s.crack_states.stop = Some(common::crack_state(0.4 * peak, stored + 3));
+        if stored % 2 == 0 {
+            s.crack_states.crack_initiation = Some(common::crack_state(0.4 * peak, stored));
+        }
+        if stored == 5 {
+            s.crack_states.crack_damage = Some(grainfrac_core::summary::CrackState {
+                stress_mpa: 0.8 * peak,
+                ..Default::default()
+            });
+        }
+        if stored % 4 == 3 {
+            s.stopped_because = "max_axial_strain".into();
+        }
+        let summary_json = serde_json::to_string(&s).unwrap();
         let mut tx = db.begin_write().await.unwrap();
-        let done = queue::complete(&mut tx, job, &token, &s, "{}", None, now)
+        let done = queue::complete(&mut tx, job, &token, &s, &summary_json, None, now)
             .await
             .unwrap();
         tx.commit().await.unwrap();
@@ -312,14 +352,47 @@ async fn a_rebuild_equals_the_aggregates_kept_result_by_result() {
     let (stats, values) = point_aggregates(&db, sweep).await;
     assert_eq!(stats.len(), 3);
     assert_eq!(values.len(), 3);
+    let states = named_rows(&db, "point_state_stats", sweep, "point_id, state").await;
+    let stops = named_rows(&db, "point_stop_reasons", sweep, "point_id, reason").await;
+    // Peak and stop at every point, CI at each, CD at the one point that had it.
+    assert_eq!(states.len(), 3 * 3 + 1, "{states:?}");
+    assert!(stops.len() > 3, "{stops:?}");
+    // E and ν counted only where measured: fewer than n at some point, and the E lists
+    // shorter than the peak lists by as many values.
+    let count = |row: &Named, c: &str| {
+        row.iter()
+            .find(|(n, _)| n == c)
+            .unwrap()
+            .1
+            .as_i64()
+            .unwrap()
+    };
+    assert!(stats.iter().any(|r| count(r, "e_n") < count(r, "n")));
+    assert_eq!(
+        stats
+            .iter()
+            .map(|r| count(r, "n") - count(r, "e_n"))
+            .sum::<i64>(),
+        14 / 3 + 1,
+        "results without E"
+    );
 
     let mut tx = db.begin_write().await.unwrap();
     queue::rebuild_point_stats(&mut tx, sweep).await.unwrap();
     tx.commit().await.unwrap();
     let (rebuilt_stats, rebuilt_values) = point_aggregates(&db, sweep).await;
 
-    // The value lists byte for byte, in storing order.
+    // The value lists byte for byte, in storing order; the state sums exactly (the rebuild
+    // adds them in storing order too) and the stop reason counts.
     assert_eq!(rebuilt_values, values);
+    assert_eq!(
+        named_rows(&db, "point_state_stats", sweep, "point_id, state").await,
+        states
+    );
+    assert_eq!(
+        named_rows(&db, "point_stop_reasons", sweep, "point_id, reason").await,
+        stops
+    );
     // Counts, extremes and crack sums exactly; the sums up to the order of addition (SQL's
     // SUM adds in its own order, and with compensation).
     assert_eq!(rebuilt_stats.len(), stats.len());

@@ -15,7 +15,8 @@ use grainfrac_api::JobState;
 use sqlx::{Row, SqliteConnection};
 
 pub use store::{
-    Completed, VALUES_PER_CHUNK, complete, complete_with_specimen, rebuild_point_stats,
+    CRACK_STATES, Completed, STATE_METRICS, StateContribution, StateCount, VALUES_PER_CHUNK,
+    complete, complete_with_specimen, rebuild_point_stats, state_contribution,
 };
 
 /// Queue timing knobs.

@@ -203,14 +203,15 @@ pub async fn result(
 ) -> AppResult<Json<ResultResponse>> {
     tracing::Span::current().record("job", job);
     let s = &req.summary;
+    // E and ν are checked where measured (null for a Brazilian disc).
     for (name, v) in [
-        ("summary.peak_stress_mpa", s.peak_stress_mpa),
+        ("summary.peak_stress_mpa", Some(s.peak_stress_mpa)),
         ("summary.youngs_modulus_gpa", s.youngs_modulus_gpa),
         ("summary.poisson_ratio", s.poisson_ratio),
-        ("summary.strain_at_peak", s.strain_at_peak),
-        ("summary.wall_s", s.wall_s),
+        ("summary.strain_at_peak", Some(s.strain_at_peak)),
+        ("summary.wall_s", Some(s.wall_s)),
     ] {
-        if !v.is_finite() {
+        if v.is_some_and(|v| !v.is_finite()) {
             return Err(AppError::invalid(
                 "invalid_field",
                 name,

@@ -50,6 +50,8 @@ pub fn api_routes() -> Router<AppState> {
         api::Sampling, api::JobState, api::ErrorBody, api::ErrorDetail,
         grainfrac_core::summary::Summary, grainfrac_core::summary::CrackCounts,
         grainfrac_core::summary::ModeCounts, grainfrac_core::summary::EnergyBudget,
+        grainfrac_core::summary::CrackStates, grainfrac_core::summary::CrackState,
+        grainfrac_core::summary::KranzCounts, grainfrac_core::summary::KranzCount,
     )),
     modifiers(&BearerAuth),
 )]

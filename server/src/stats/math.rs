@@ -399,6 +399,40 @@ pub fn describe(sums: &Sums, values: &mut [f64]) -> Describe {
     }
 }
 
+/// The moments of a scalar known only by its running sums (no value list, so no quantiles):
+/// the per-realization statistics at a crack state.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct Moments {
+    /// Sample size: the realizations that count for this value.
+    pub n: u64,
+    /// Mean (null at n = 0).
+    pub mean: Option<f64>,
+    /// Sample standard deviation (null below n = 2).
+    pub sd: Option<f64>,
+    /// 95 % confidence interval of the mean `[low, high]` (Student t; null below n = 2).
+    pub ci95: Option<[f64; 2]>,
+    /// Whether `ci95` is meaningful: n ≥ 5 (`MIN_N_CI95`).
+    pub ci95_meaningful: bool,
+}
+
+/// The moments of a sample from its count, sum and sum of squares.
+pub fn moments(n: u64, sum: f64, sum_sq: f64) -> Moments {
+    let sums = Sums {
+        n,
+        sum,
+        sum_sq,
+        min: f64::NAN,
+        max: f64::NAN,
+    };
+    Moments {
+        n,
+        mean: (n > 0).then(|| sums.mean()),
+        sd: sums.sd(),
+        ci95: mean_ci95(&sums).map(|(a, b)| [a, b]),
+        ci95_meaningful: n >= super::MIN_N_CI95,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

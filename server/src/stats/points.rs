@@ -9,8 +9,9 @@ use serde::Serialize;
 use sqlx::{Row, SqlitePool};
 use utoipa::ToSchema;
 
-use super::math::{self, Describe, Sums};
+use super::math::{self, Describe, Moments, Sums};
 use crate::error::{AppError, AppResult};
+use crate::queue::{CRACK_STATES, STATE_METRICS, StateCount};
 use crate::results::{CrackRow, crack_row, sweep_axes};
 
 /// Weibull fit of peak stress.
@@ -55,6 +56,122 @@ pub struct CrackFractions {
     pub by_mode: HashMap<String, f64>,
 }
 
+/// Per-realization fractions of a state's broken joints by boundary kind.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct KindFractions {
+    /// Inside grains.
+    pub intraphase: Moments,
+    /// Between grains of one mineral.
+    pub homophase: Moments,
+    /// Between minerals.
+    pub interphase: Moments,
+}
+
+/// Per-realization fractions of a state's broken joints by mode (by dissipated energy).
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct ModeFractions {
+    /// Mode I (opening).
+    pub mode_i: Moments,
+    /// Mode II (sliding).
+    pub mode_ii: Moments,
+    /// Mixed mode.
+    pub mixed: Moments,
+}
+
+/// Per-realization fractions of a state's connected cracks by Kranz type
+/// (docs/physics.md §4.7).
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct KranzFractions {
+    /// Along grain boundaries only.
+    pub grain_boundary: Moments,
+    /// Inside one grain, reaching at most one boundary point.
+    pub intragranular: Moments,
+    /// Inside one grain, from boundary to boundary.
+    pub intergranular: Moments,
+    /// Through the interiors of two or more grains.
+    pub transgranular: Moments,
+}
+
+/// Statistics of a point's realizations at one crack state. Every value is per realization,
+/// then averaged over the realizations that count for it: `n` those where the state is
+/// defined; `stress_ratio` those of them with a positive peak stress; the kind and mode
+/// fractions those with at least one broken joint at the state; the Kranz fractions those with
+/// at least one connected crack.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct StateStats {
+    /// Realizations where the state is defined.
+    pub n: u64,
+    /// The state's stress over the realization's peak stress.
+    pub stress_ratio: Moments,
+    /// Broken joints at the state.
+    pub joints: Moments,
+    /// Connected cracks (all Kranz types) at the state.
+    pub cracks: Moments,
+    /// Fractions of the joints by boundary kind.
+    pub kind_fractions: KindFractions,
+    /// Fractions of the joints by mode.
+    pub mode_fractions: ModeFractions,
+    /// Fractions of the cracks by Kranz type.
+    pub kranz_fractions: KranzFractions,
+}
+
+/// Statistics at crack initiation, crack damage, the peak and the stop.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct CrackStatesStats {
+    /// At crack initiation (`crack_initiation_mpa`, from the crack volumetric strain).
+    pub crack_initiation: StateStats,
+    /// At crack damage (`crack_damage_mpa`).
+    pub crack_damage: StateStats,
+    /// At the peak.
+    pub peak: StateStats,
+    /// At the stop (the last curve sample).
+    pub stop: StateStats,
+}
+
+/// The statistics of one state from its `point_state_stats` row (none: n = 0 everywhere).
+fn state_stats(row: Option<&sqlx::sqlite::SqliteRow>) -> StateStats {
+    // Columns: point_id, state, the four counts, then sum and sum_sq per metric.
+    let count = |c: StateCount| -> u64 {
+        let at = 2 + StateCount::ALL
+            .iter()
+            .position(|x| *x == c)
+            .expect("a count");
+        row.map_or(0, |r| r.get::<i64, _>(at) as u64)
+    };
+    let m: Vec<Moments> = STATE_METRICS
+        .iter()
+        .enumerate()
+        .map(|(k, (_, c))| match row {
+            Some(r) => math::moments(count(*c), r.get(6 + 2 * k), r.get(7 + 2 * k)),
+            None => math::moments(0, 0.0, 0.0),
+        })
+        .collect();
+    let mut m = m.into_iter();
+    let mut next = || m.next().expect("13 metrics");
+    StateStats {
+        n: count(StateCount::All),
+        stress_ratio: next(),
+        joints: next(),
+        cracks: next(),
+        kind_fractions: KindFractions {
+            intraphase: next(),
+            homophase: next(),
+            interphase: next(),
+        },
+        mode_fractions: ModeFractions {
+            mode_i: next(),
+            mode_ii: next(),
+            mixed: next(),
+        },
+        kranz_fractions: KranzFractions {
+            grain_boundary: next(),
+            intragranular: next(),
+            intergranular: next(),
+            transgranular: next(),
+        },
+    }
+}
+
 /// Statistics of one point.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
 pub struct PointStats {
@@ -81,6 +198,10 @@ pub struct PointStats {
     pub cracks_per_realization: Option<f64>,
     /// Crack composition (null when no joint broke).
     pub crack_fractions: Option<CrackFractions>,
+    /// Per-realization statistics at crack initiation, crack damage, the peak and the stop.
+    pub crack_states: CrackStatesStats,
+    /// Realizations by why they stopped (`stopped_because`): `{reason: count}`.
+    pub stop_reasons: std::collections::BTreeMap<String, u64>,
 }
 
 /// `GET /sweeps/{id}/stats`.
@@ -96,13 +217,15 @@ pub struct StatsResponse {
     pub points: Vec<PointStats>,
 }
 
-fn sums(r: &sqlx::sqlite::SqliteRow, at: usize) -> Sums {
+/// The sums of one scalar from column `at` on, over the count in column `n` (E and ν count
+/// only where measured; their extremes are null until one is).
+fn sums(r: &sqlx::sqlite::SqliteRow, n: &str, at: usize) -> Sums {
     Sums {
-        n: r.get::<i64, _>("n") as u64,
+        n: r.get::<i64, _>(n) as u64,
         sum: r.get(at),
         sum_sq: r.get(at + 1),
-        min: r.get(at + 2),
-        max: r.get(at + 3),
+        min: r.get::<Option<f64>, _>(at + 2).unwrap_or(f64::NAN),
+        max: r.get::<Option<f64>, _>(at + 3).unwrap_or(f64::NAN),
     }
 }
 
@@ -113,6 +236,20 @@ fn f64s(bytes: &[u8]) -> Vec<f64> {
         .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
         .collect()
 }
+
+/// A sweep's `point_state_stats` rows: point, state, the four counts, then each metric's sum
+/// and sum of squares in `STATE_METRICS` order (the column order `state_stats` reads).
+static SELECT_STATE_STATS: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+    let mut cols = String::from("point_id, state");
+    for c in StateCount::ALL {
+        cols.push_str(", ");
+        cols.push_str(c.column());
+    }
+    for (m, _) in STATE_METRICS {
+        cols.push_str(&format!(", {m}_sum, {m}_sum_sq"));
+    }
+    format!("SELECT {cols} FROM point_state_stats WHERE sweep_id = ?1")
+});
 
 /// Compute a sweep's statistics. Count, sums, sums of squares, extremes and crack sums are
 /// SQL's (maintained per point in `point_stats` by each result's transaction); order
@@ -129,12 +266,21 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
                 e_sum, e_sum_sq, e_min, e_max, nu_sum, nu_sum_sq, nu_min, nu_max,
                 intraphase_mode_i, intraphase_mode_ii, intraphase_mixed,
                 homophase_mode_i, homophase_mode_ii, homophase_mixed,
-                interphase_mode_i, interphase_mode_ii, interphase_mixed
+                interphase_mode_i, interphase_mode_ii, interphase_mixed, e_n, nu_n
          FROM point_stats WHERE sweep_id = ?1",
     )
     .bind(id)
     .fetch_all(pool)
     .await?;
+    let state_rows = sqlx::query(SELECT_STATE_STATS.as_str())
+        .bind(id)
+        .fetch_all(pool)
+        .await?;
+    let stops: Vec<(i64, String, i64)> =
+        sqlx::query_as("SELECT point_id, reason, n FROM point_stop_reasons WHERE sweep_id = ?1")
+            .bind(id)
+            .fetch_all(pool)
+            .await?;
     // In table order (by point, then chunk: the primary key), which the sweep index does
     // not give; sorted below.
     let chunks =
@@ -143,9 +289,11 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
             .fetch_all(pool)
             .await?;
     // The numerics are CPU work: off the async runtime.
-    tokio::task::spawn_blocking(move || assemble(id, axes, points, &rows, &chunks))
-        .await
-        .map_err(|e| AppError::Internal(format!("stats task: {e}")))?
+    tokio::task::spawn_blocking(move || {
+        assemble(id, axes, points, &rows, &chunks, &state_rows, &stops)
+    })
+    .await
+    .map_err(|e| AppError::Internal(format!("stats task: {e}")))?
 }
 
 /// Assemble the statistics of sweep `id` from its points, their `point_stats` rows and their
@@ -156,9 +304,22 @@ fn assemble(
     points: Vec<(i64, i64, String)>,
     rows: &[sqlx::sqlite::SqliteRow],
     chunks: &[sqlx::sqlite::SqliteRow],
+    state_rows: &[sqlx::sqlite::SqliteRow],
+    stops: &[(i64, String, i64)],
 ) -> AppResult<StatsResponse> {
     let by_point: HashMap<i64, &sqlx::sqlite::SqliteRow> =
         rows.iter().map(|r| (r.get::<i64, _>(0), r)).collect();
+    let states: HashMap<(i64, String), &sqlx::sqlite::SqliteRow> = state_rows
+        .iter()
+        .map(|r| ((r.get::<i64, _>(0), r.get::<String, _>(1)), r))
+        .collect();
+    let mut stop_reasons: HashMap<i64, std::collections::BTreeMap<String, u64>> = HashMap::new();
+    for (p, reason, n) in stops {
+        stop_reasons
+            .entry(*p)
+            .or_default()
+            .insert(reason.clone(), *n as u64);
+    }
     // Each point's value chunks, in chunk order.
     let mut values: HashMap<i64, Vec<&sqlx::sqlite::SqliteRow>> = HashMap::new();
     for c in chunks {
@@ -188,7 +349,12 @@ fn assemble(
         .into_par_iter()
         .map(|(pid, idx, params)| {
             let (sp, se, sn, cracks) = match by_point.get(&pid) {
-                Some(r) => (sums(r, 2), sums(r, 6), sums(r, 10), crack_row(r, 14)),
+                Some(r) => (
+                    sums(r, "n", 2),
+                    sums(r, "e_n", 6),
+                    sums(r, "nu_n", 10),
+                    crack_row(r, 14),
+                ),
                 None => (empty, empty, empty, CrackRow::default()),
             };
             let [mut peak, mut e, mut nu] = lists(pid);
@@ -233,6 +399,17 @@ fn assemble(
                 cracks,
                 cracks_per_realization: (sp.n > 0).then(|| cracks.total as f64 / sp.n as f64),
                 crack_fractions: fractions,
+                crack_states: {
+                    let at =
+                        |k: usize| state_stats(states.get(&(pid, CRACK_STATES[k].into())).copied());
+                    CrackStatesStats {
+                        crack_initiation: at(0),
+                        crack_damage: at(1),
+                        peak: at(2),
+                        stop: at(3),
+                    }
+                },
+                stop_reasons: stop_reasons.get(&pid).cloned().unwrap_or_default(),
             })
         })
         .collect::<AppResult<Vec<_>>>()?;

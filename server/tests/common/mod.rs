@@ -217,11 +217,16 @@ pub fn summary(seed: u64, realization: u64, peak: f64, e_gpa: f64, nu: f64) -> S
         element_steps_per_s: 1.7e8,
         peak_stress_mpa: peak,
         strain_at_peak: 0.0032,
-        youngs_modulus_gpa: e_gpa,
-        poisson_ratio: nu,
+        youngs_modulus_gpa: Some(e_gpa),
+        poisson_ratio: Some(nu),
         crack_initiation_mpa: Some(0.45 * peak),
+        crack_initiation_lsr_mpa: None,
+        crack_initiation_count_mpa: None,
         crack_damage_mpa: None,
         cracks,
+        cracks_ygeo: CrackCounts::default(),
+        mode_mixity_deciles: None,
+        crack_states: Default::default(),
         energy: EnergyBudget {
             balance_error: 0.004,
             ..EnergyBudget::default()
@@ -241,5 +246,65 @@ pub fn summary_for(lease: &Value, peak: f64) -> Summary {
         peak,
         60.0 + peak / 100.0,
         0.25,
+    )
+}
+
+/// A crack state at `stress` MPa whose counts all differ and grow with `k`: joints by kind and
+/// mode (intraphase k+1, k+2, k+3; homophase 2k+1, …; interphase 3k, …) and Kranz cracks
+/// (grain boundary k+2, intragranular 1, intergranular k, transgranular 3).
+pub fn crack_state(stress: f64, k: u64) -> grainfrac_core::summary::CrackState {
+    use grainfrac_core::summary::{CrackState, KranzCount, KranzCounts};
+    let kc = |cracks: u64| KranzCount {
+        cracks,
+        length_mm: cracks as f64 * 0.5,
+    };
+    CrackState {
+        time_s: 1e-3 * stress,
+        axial_strain: 1e-5 * stress,
+        stress_mpa: stress,
+        joints: CrackCounts {
+            intraphase: ModeCounts {
+                mode_i: k + 1,
+                mode_ii: k + 2,
+                mixed: k + 3,
+            },
+            homophase: ModeCounts {
+                mode_i: 2 * k + 1,
+                mode_ii: 2 * k + 2,
+                mixed: 0,
+            },
+            interphase: ModeCounts {
+                mode_i: 3 * k,
+                mode_ii: 1,
+                mixed: 2,
+            },
+            total: 0,
+        }
+        .with_total(),
+        kranz: KranzCounts {
+            grain_boundary: kc(k + 2),
+            intragranular: kc(1),
+            intergranular: kc(k),
+            transgranular: kc(3),
+        },
+    }
+}
+
+/// Fractions of a crack state as the server computes them per realization: joints by kind
+/// (intraphase, homophase, interphase), by mode (I, II, mixed), cracks by Kranz type
+/// (grain boundary, intragranular, intergranular, transgranular).
+pub fn state_fractions(s: &grainfrac_core::summary::CrackState) -> ([f64; 3], [f64; 3], [f64; 4]) {
+    let j = s.joints.with_total();
+    let t = j.total as f64;
+    let kinds = [j.intraphase, j.homophase, j.interphase];
+    let kc = s.kranz.total() as f64;
+    (
+        kinds.map(|m| m.total() as f64 / t),
+        [
+            kinds.iter().map(|m| m.mode_i).sum::<u64>() as f64 / t,
+            kinds.iter().map(|m| m.mode_ii).sum::<u64>() as f64 / t,
+            kinds.iter().map(|m| m.mixed).sum::<u64>() as f64 / t,
+        ],
+        s.kranz.all().map(|c| c.cracks as f64 / kc),
     )
 }

@@ -3,6 +3,9 @@
 
 use std::fmt::Write as _;
 
+use grainfrac_core::summary::CrackState;
+
+use crate::queue::CRACK_STATES;
 use crate::results::ResultRow;
 
 /// Quote a CSV field when it needs it (RFC 4180).
@@ -41,8 +44,16 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
          interphase_mode_i,interphase_mode_ii,interphase_mixed,cracks_total,\
          wall_s,stopped_because,worker,steps,time_step_s,added_mass_fraction,\
          external_j,strain_j,kinetic_j,damping_j,fracture_j,friction_j,contact_j,\
-         energy_balance_error\n",
+         energy_balance_error",
     );
+    // Appended at the end, so that scripts reading columns by position keep working.
+    out.push_str(",crack_initiation_lsr_mpa,crack_initiation_count_mpa");
+    for state in CRACK_STATES {
+        for col in STATE_COLUMNS {
+            let _ = write!(out, ",{state}_{col}");
+        }
+    }
+    out.push_str(",ygeo_mode_i,ygeo_mode_ii,ygeo_mixed,mode_mixity_median\n");
     for r in rows {
         let _ = write!(out, "{},{}", r.job, r.point);
         for a in axes {
@@ -59,8 +70,8 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
             r.realization,
             r.attempt,
             r.peak_stress_mpa,
-            r.youngs_modulus_gpa,
-            r.poisson_ratio,
+            opt(r.youngs_modulus_gpa),
+            opt(r.poisson_ratio),
             r.strain_at_peak,
             opt(r.crack_initiation_mpa),
             opt(r.crack_damage_mpa),
@@ -89,6 +100,75 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
             r.energy.contact_j,
             r.energy_balance_error,
         );
+        // Replace the line end with the appended columns.
+        out.pop();
+        let _ = write!(
+            out,
+            ",{},{}",
+            opt(r.crack_initiation_lsr_mpa),
+            opt(r.crack_initiation_count_mpa)
+        );
+        for (_, state) in r.crack_states.named() {
+            state_cells(&mut out, state);
+        }
+        let y = &r.cracks_ygeo;
+        let kinds = [&y.intraphase, &y.homophase, &y.interphase];
+        let _ = writeln!(
+            out,
+            ",{},{},{},{}",
+            kinds.iter().map(|m| m.mode_i).sum::<u64>(),
+            kinds.iter().map(|m| m.mode_ii).sum::<u64>(),
+            kinds.iter().map(|m| m.mixed).sum::<u64>(),
+            opt(r
+                .mode_mixity_deciles
+                .as_ref()
+                .and_then(|d| (d.len() == 11).then(|| d[5]))),
+        );
     }
     out
+}
+
+/// The columns of each crack state, after `<state>_` (docs/design.md §7).
+const STATE_COLUMNS: [&str; 13] = [
+    "stress_mpa",
+    "axial_strain",
+    "joints",
+    "intraphase",
+    "homophase",
+    "interphase",
+    "mode_i",
+    "mode_ii",
+    "mixed",
+    "grain_boundary_cracks",
+    "intragranular_cracks",
+    "intergranular_cracks",
+    "transgranular_cracks",
+];
+
+/// The [`STATE_COLUMNS`] cells of one state: empty where the state is not defined.
+fn state_cells(out: &mut String, state: Option<&CrackState>) {
+    let Some(s) = state else {
+        out.push_str(&",".repeat(STATE_COLUMNS.len()));
+        return;
+    };
+    let j = s.joints.with_total();
+    let kinds = [&j.intraphase, &j.homophase, &j.interphase];
+    let k = &s.kranz;
+    let _ = write!(
+        out,
+        ",{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.stress_mpa,
+        s.axial_strain,
+        j.total,
+        j.intraphase.total(),
+        j.homophase.total(),
+        j.interphase.total(),
+        kinds.iter().map(|m| m.mode_i).sum::<u64>(),
+        kinds.iter().map(|m| m.mode_ii).sum::<u64>(),
+        kinds.iter().map(|m| m.mixed).sum::<u64>(),
+        k.grain_boundary.cracks,
+        k.intragranular.cracks,
+        k.intergranular.cracks,
+        k.transgranular.cracks,
+    );
 }

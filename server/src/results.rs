@@ -54,18 +54,33 @@ pub struct ResultRow {
     pub attempt: i64,
     /// Peak stress, MPa.
     pub peak_stress_mpa: f64,
-    /// Young's modulus, GPa.
-    pub youngs_modulus_gpa: f64,
-    /// Poisson's ratio.
-    pub poisson_ratio: f64,
+    /// Young's modulus, GPa; null where the test does not measure it (Brazilian disc).
+    pub youngs_modulus_gpa: Option<f64>,
+    /// Poisson's ratio; null where the test does not measure it (Brazilian disc).
+    pub poisson_ratio: Option<f64>,
     /// Axial strain at the peak.
     pub strain_at_peak: f64,
-    /// Crack initiation stress, MPa.
+    /// Crack initiation stress from the crack volumetric strain, MPa (docs/physics.md §8.3;
+    /// null for Brazilian and tension tests, or where it never departs).
     pub crack_initiation_mpa: Option<f64>,
+    /// Crack initiation stress from the lateral-strain response, MPa (second estimate; null
+    /// where not measured or in summaries from before it existed).
+    pub crack_initiation_lsr_mpa: Option<f64>,
+    /// Stress at which 1 % of the final broken joints had broken, MPa (the older CI; null when
+    /// nothing broke or in summaries from before it existed).
+    pub crack_initiation_count_mpa: Option<f64>,
     /// Crack damage stress, MPa.
     pub crack_damage_mpa: Option<f64>,
-    /// Broken joints.
+    /// Broken joints at the stop by kind and mode (mode by dissipated energy).
     pub cracks: CrackRow,
+    /// The same joints labelled as Y-Geo does (all zero in summaries from before it existed).
+    pub cracks_ygeo: grainfrac_core::summary::CrackCounts,
+    /// Deciles (0 %, 10 %, …, 100 %) of the broken joints' mode mixity β; null when nothing
+    /// broke or in summaries from before it existed.
+    pub mode_mixity_deciles: Option<Vec<f64>>,
+    /// Joints and Kranz cracks at crack initiation, crack damage, the peak and the stop (each
+    /// null where the state is not defined, and all null in summaries from before them).
+    pub crack_states: grainfrac_core::summary::CrackStates,
     /// Wall time of the realization, s.
     pub wall_s: f64,
     /// Explicit steps taken.
@@ -144,7 +159,12 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 r.steps, r.energy_balance_error,
                 json_extract(r.summary, '$.time_step_s'),
                 json_extract(r.summary, '$.added_mass_fraction'),
-                json_extract(r.summary, '$.energy')
+                json_extract(r.summary, '$.energy'),
+                json_extract(r.summary, '$.crack_initiation_lsr_mpa'),
+                json_extract(r.summary, '$.crack_initiation_count_mpa'),
+                json_extract(r.summary, '$.cracks_ygeo'),
+                json_extract(r.summary, '$.mode_mixity_deciles'),
+                json_extract(r.summary, '$.crack_states')
          FROM results r JOIN points p ON p.id = r.point_id
          WHERE r.sweep_id = ?1 AND r.id > ?2 ORDER BY r.job_id",
     )
@@ -195,7 +215,24 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                         AppError::Internal(format!("result {} energy: {e}", r.get::<i64, _>(0)))
                     })?
                     .unwrap_or_default(),
+                crack_initiation_lsr_mpa: r.get(30),
+                crack_initiation_count_mpa: r.get(31),
+                cracks_ygeo: json_column(r, 32, "cracks_ygeo")?.unwrap_or_default(),
+                mode_mixity_deciles: json_column(r, 33, "mode_mixity_deciles")?,
+                crack_states: json_column(r, 34, "crack_states")?.unwrap_or_default(),
             })
         })
         .collect()
+}
+
+/// A JSON value that `json_extract` took out of a stored summary (none when absent or null).
+fn json_column<T: serde::de::DeserializeOwned>(
+    r: &sqlx::sqlite::SqliteRow,
+    at: usize,
+    name: &str,
+) -> AppResult<Option<T>> {
+    r.get::<Option<&str>, _>(at)
+        .map(serde_json::from_str)
+        .transpose()
+        .map_err(|e| AppError::Internal(format!("result {} {name}: {e}", r.get::<i64, _>(0))))
 }

@@ -46,7 +46,7 @@
   function setAttrs(e, attrs) {
     for (const [k, v] of Object.entries(attrs || {})) {
       if (v == null || v === false) continue;
-      if (k === "onclick") e.addEventListener("click", v);
+      if (k.startsWith("on") && typeof v === "function") e.addEventListener(k.slice(2), v);
       else if (k === "text") e.textContent = v;
       else e.setAttribute(k, v);
     }
@@ -307,6 +307,7 @@
         card("Distribution of peak strength", "hist-card"),
         card("Weibull plot of peak strength", "weibull-card"),
         card("Crack composition per point", "cracks-card", true),
+        card("Crack fractions at a crack state", "crack-state-card", true),
         card("Young's modulus", "e-card"),
         card("Poisson's ratio", "nu-card"),
         card("Stress–strain curves", "curves-card"),
@@ -319,7 +320,8 @@
   async function sweepView(app, id) {
     if (view.id !== id) {
       Object.assign(view, { id, key: null, curves: new Map(), results: [], cursor: 0, stats: null,
-        specimen: null, cancelAsk: false, cancelError: "", sort: { key: "job", dir: 1 }, tableAll: false });
+        specimen: null, cancelAsk: false, cancelError: "", sort: { key: "job", dir: 1 }, tableAll: false,
+        crackState: "peak" });
       sweepSkeleton(app);
     }
     const st = await api(`/sweeps/${id}`);
@@ -454,6 +456,7 @@
     histogramChart(results);
     weibullChart(results, stats);
     cracksChart(stats);
+    crackStateTable(stats);
     propertyChart("e-card", results, stats, "youngs_modulus_gpa", "Young's modulus E (GPa)");
     propertyChart("nu-card", results, stats, "poisson_ratio", "Poisson's ratio ν (–)");
     realizationsTable(results, stats);
@@ -724,6 +727,56 @@
       "homophase = between grains of one mineral, interphase = between minerals) and failure mode."));
   }
 
+  // ---------- crack fractions at a crack state ----------
+  // Per point, the mean ± 95 % CI of the per-realization fractions of the joints by kind and
+  // mode and of the connected cracks by Kranz type, at the state the selector picks (CI, CD,
+  // the peak or the stop), as `/stats` gives them (`crack_states.<state>`).
+  const CRACK_STATES = [["crack_initiation", "CI: crack initiation"], ["crack_damage", "CD: crack damage"],
+    ["peak", "peak"], ["stop", "stop"]];
+  const KRANZ = ["grain_boundary", "intragranular", "intergranular", "transgranular"];
+  const FRACTION_GROUPS = [["kind_fractions", KINDS], ["mode_fractions", MODES], ["kranz_fractions", KRANZ]];
+  function crackStateTable(stats) {
+    const el = document.getElementById("crack-state-card");
+    const pts = stats.points.filter((p) => p.n > 0);
+    if (!pts.length) { fill(el, emptyNote("No results yet.")); return; }
+    const state = view.crackState;
+    const select = h("select", { id: "crack-state", "aria-label": "crack state", onchange: (e) => {
+      view.crackState = e.target.value;
+      crackStateTable(view.stats);
+    } }, CRACK_STATES.map(([k, label]) => h("option", { value: k }, label)));
+    select.value = state;
+    const xa = xAxis(stats), ca = colourAxis(stats);
+    const label = (p) => (xa.path ? fmt(p.params[xa.path]) : "all") + (ca ? " / " + p.params[ca.path] : "");
+    const pct = (m) => {
+      if (!m || m.mean == null) return "–";
+      const half = m.ci95 ? ` ± ${fmt(100 * (m.ci95[1] - m.ci95[0]) / 2, 1)}` : "";
+      return `${fmt(100 * m.mean, 1)}${half}` + (m.ci95 && !m.ci95_meaningful ? ` (n=${m.n})` : "");
+    };
+    const head = h("tr", {}, h("th", {}, xa.label), h("th", { class: "num" }, "n"),
+      h("th", { class: "num" }, "stress / peak"),
+      ...FRACTION_GROUPS.flatMap(([, keys]) => keys.map((k) => h("th", { class: "num" }, (MODE_LABEL[k] || k.replace("_", " ")) + " (%)"))));
+    const rows = pts.map((p) => {
+      const st = p.crack_states ? p.crack_states[state] : null;
+      const ratio = st ? st.stress_ratio : null;
+      return h("tr", { "data-point": p.point }, h("td", {}, label(p)),
+        h("td", { class: "num", "data-metric": "n" }, st ? st.n : 0),
+        h("td", { class: "num", "data-metric": "stress_ratio" },
+          ratio && ratio.mean != null ? fmt(ratio.mean, 3) : "–"),
+        ...FRACTION_GROUPS.flatMap(([group, keys]) => keys.map((k) => {
+          const m = st ? st[group][k] : null;
+          return h("td", { class: "num", "data-metric": `${group}.${k}`,
+            "data-mean": m && m.mean != null ? m.mean : null }, pct(m));
+        })));
+    });
+    fill(el, h("label", { class: "note" }, "crack state ", select),
+      h("div", { class: "table-wrap" }, h("table", { class: "realizations", id: "crack-state-table" },
+        h("thead", {}, head), h("tbody", {}, rows))),
+      h("p", { class: "note" }, "Mean ± 95 % CI over the realizations of each point, in %: each realization's " +
+        "broken joints by boundary kind and by mode (by dissipated energy), and its connected cracks by Kranz " +
+        "type, at the chosen state. A realization without that state, or without joints (cracks) there, does " +
+        "not count for its fractions; n is the realizations with the state."));
+  }
+
   function propertyChart(id, results, stats, field, ylabel) {
     const el = document.getElementById(id);
     if (!results.length) { fill(el, emptyNote("No results yet.")); return; }
@@ -734,6 +787,9 @@
     const xr = xa.cats ? null : extent(xs.concat(xs.map((x) => x - d / 2), xs.map((x) => x + d / 2)));
     const key = field === "poisson_ratio" ? "poisson_ratio" : "youngs_modulus_gpa";
     const unit = field === "poisson_ratio" ? "" : " GPa";
+    // E and ν are null where the test does not measure them (a Brazilian disc): no mark.
+    results = results.filter((r) => typeof r[field] === "number");
+    if (!results.length) { fill(el, emptyNote("Not measured by this test.")); return; }
     const ys = results.map((r) => r[field]).concat(stats.points.flatMap((p) => p[key].ci95 || []));
     const f = frame({ width: chartWidth(el), x: xr, y: extent(ys, 0.1), cats: xa.cats, xlabel: xa.label, ylabel, title: ylabel });
     for (const r of results) {
@@ -825,9 +881,22 @@
       rows.length > shown.length ? h("button", { type: "button", id: "table-all",
         onclick: () => { view.tableAll = true; realizationsTable(view.results, view.stats); } },
       `Show all ${rows.length} rows (${shown.length} shown)`) : null,
+      stopReasons(stats),
       h("p", { class: "note" }, "Click a heading to sort (again to reverse); a job number shows its curve and specimen. " +
         "Strain in % as in cracks.svg. CI and CD: crack initiation and damage stresses." +
         (noEnergy ? " Energy balance: this server's results rows do not carry it yet." : "")));
+  }
+
+  // How many realizations stopped for each reason, over all points (`stop_reasons` of /stats).
+  function stopReasons(stats) {
+    const counts = {};
+    for (const p of stats.points) {
+      for (const [k, n] of Object.entries(p.stop_reasons || {})) counts[k] = (counts[k] || 0) + n;
+    }
+    const keys = Object.keys(counts).sort((a, b) => counts[b] - counts[a] || a.localeCompare(b));
+    if (!keys.length) return null;
+    return h("p", { class: "note", id: "stop-reasons" }, "Stop reasons: ",
+      ...keys.flatMap((k, i) => [i ? ", " : "", h("span", { "data-reason": k, "data-count": counts[k] }, `${k} ${counts[k]}`)]));
   }
 
   // ---------- specimen picture ----------

@@ -1251,3 +1251,182 @@ async fn means_sit_at_their_values_small_samples_are_flagged_and_the_sweep_can_b
     drop(b);
     s.stop().await;
 }
+
+/// The fraction cells of the crack-state table as `{point: {metric: [data-mean, text]}}`.
+async fn state_cells(b: &Browser) -> Value {
+    b.eval(
+        "(() => { const out = {};
+          for (const tr of document.querySelectorAll('#crack-state-table tbody tr')) {
+            const row = {};
+            for (const td of tr.querySelectorAll('td[data-metric]')) {
+              const m = td.getAttribute('data-mean');
+              row[td.dataset.metric] = [m === null ? null : parseFloat(m), td.textContent];
+            }
+            out[tr.dataset.point] = row;
+          }
+          return out; })()",
+    )
+    .await
+}
+
+/// The cells must show the API's mean ± half CI (in %) of `state` for every point.
+fn assert_cells_match(cells: &Value, stats: &Value, state: &str) {
+    let groups: [(&str, &[&str]); 3] = [
+        ("kind_fractions", &["intraphase", "homophase", "interphase"]),
+        ("mode_fractions", &["mode_i", "mode_ii", "mixed"]),
+        (
+            "kranz_fractions",
+            &[
+                "grain_boundary",
+                "intragranular",
+                "intergranular",
+                "transgranular",
+            ],
+        ),
+    ];
+    let points = stats["points"].as_array().unwrap();
+    assert_eq!(cells.as_object().unwrap().len(), points.len(), "{cells}");
+    for p in points {
+        let row = &cells[p["point"].to_string()];
+        let st = &p["crack_states"][state];
+        assert_eq!(
+            row["n"][1],
+            st["n"].to_string(),
+            "{state} n of {}",
+            p["point"]
+        );
+        for (group, keys) in groups {
+            for k in keys {
+                let m = &st[group][*k];
+                let cell = &row[format!("{group}.{k}")];
+                match m["mean"].as_f64() {
+                    None => assert_eq!(cell[1], "–", "{state} {group}.{k}"),
+                    Some(mean) => {
+                        assert_eq!(cell[0].as_f64(), Some(mean), "{state} {group}.{k}");
+                        let ci = m["ci95"].as_array().unwrap();
+                        let half = (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap()) / 2.0;
+                        let text = format!("{:.1} ± {:.1}", 100.0 * mean, 100.0 * half);
+                        assert!(
+                            cell[1].as_str().unwrap().starts_with(&text),
+                            "{state} {group}.{k}: {} shown, {text} from the API",
+                            cell[1]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[tokio::test]
+async fn the_crack_state_selector_shows_that_states_fractions_from_the_api() {
+    let s = TestServer::start(|_| {}).await;
+    let created = s
+        .submit(&body(
+            "synthetic: crack states (test data)",
+            &[4.0, 8.0],
+            None,
+            6,
+        ))
+        .await;
+    let id = created["id"].as_i64().unwrap();
+    let mut brazilian = 0;
+    for lease in claim_n(&s, 12).await {
+        let r = lease["scene"]["realization"].as_u64().unwrap();
+        let strength = lease["scene"]["boundaries"]["interphase"]["tensile_strength_mpa"]
+            .as_f64()
+            .unwrap();
+        let peak = 140.0 + 5.0 * r as f64 + 2.0 * strength;
+        let mut sm = common::summary_for(&lease, peak);
+        // Different joints and cracks at each state, CI on odd realizations only.
+        let k = r + strength as u64;
+        sm.crack_states.peak = Some(common::crack_state(peak, k));
+        sm.crack_states.stop = Some(common::crack_state(0.4 * peak, 5 * k + 7));
+        sm.crack_states.crack_damage = Some(common::crack_state(0.8 * peak, 2 * k));
+        if r % 2 == 1 {
+            sm.crack_states.crack_initiation = Some(common::crack_state(0.4 * peak, k / 2));
+        }
+        if r == 3 {
+            sm.stopped_because = "max_axial_strain".into();
+        }
+        // The second point's E and ν are not measured (as for a Brazilian disc).
+        if strength == 8.0 {
+            sm.youngs_modulus_gpa = None;
+            sm.poisson_ratio = None;
+            brazilian += 1;
+        }
+        let job = lease["job"].as_i64().unwrap();
+        let resp = s
+            .post(
+                &format!("/jobs/{job}/result"),
+                &json!({"lease_token": lease["lease_token"], "summary": sm}),
+            )
+            .await;
+        assert_eq!(resp.status(), 200);
+    }
+    assert_eq!(brazilian, 6);
+    let stats = s.get_json(&format!("/sweeps/{id}/stats")).await;
+
+    let Some(b) = Browser::start(1360, 2400).await else {
+        return;
+    };
+    b.goto(&s.url(&format!("/sweeps/{id}"))).await;
+    b.wait_for(
+        "document.querySelectorAll('#crack-state-table tbody tr').length === 2",
+        WAIT,
+        "the crack-state table",
+    )
+    .await;
+    // Peak by default.
+    assert_eq!(
+        b.eval("document.getElementById('crack-state').value").await,
+        "peak"
+    );
+    let peak = state_cells(&b).await;
+    assert_cells_match(&peak, &stats, "peak");
+    for state in ["stop", "crack_initiation", "crack_damage", "peak"] {
+        b.exec(
+            "const sel = document.getElementById('crack-state');
+             sel.value = arguments[0];
+             sel.dispatchEvent(new Event('change'));",
+            json!([state]),
+        )
+        .await;
+        assert_eq!(
+            b.eval("document.getElementById('crack-state').value").await,
+            state
+        );
+        let cells = state_cells(&b).await;
+        assert_cells_match(&cells, &stats, state);
+        if state != "peak" {
+            assert_ne!(cells, peak, "switching to {state} changed nothing");
+        }
+    }
+    // Stop reasons under the realization table, summed over the points.
+    let reasons = b
+        .eval(
+            "Object.fromEntries([...document.querySelectorAll('#stop-reasons [data-reason]')]
+               .map((e) => [e.dataset.reason, +e.dataset.count]))",
+        )
+        .await;
+    assert_eq!(
+        reasons,
+        json!({"post_peak_drop": 10, "max_axial_strain": 2})
+    );
+    // E: marks only for the six realizations that measured it, and no page error.
+    assert_eq!(
+        b.eval("document.querySelectorAll('#e-card .value-mark').length")
+            .await,
+        6
+    );
+    assert!(
+        b.eval("[...document.querySelectorAll('#e-card .value-mark')].every((c) => isFinite(+c.getAttribute('cy')))")
+            .await
+            .as_bool()
+            .unwrap()
+    );
+    b.screenshot(&screenshot_dir().join("crack-states.png"))
+        .await;
+    assert_no_page_errors(&b).await;
+    s.stop().await;
+}

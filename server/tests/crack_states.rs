@@ -276,7 +276,7 @@ async fn brazilian_nulls_new_row_fields_and_statistics_at_each_crack_state() {
             1e-14,
         );
         let ci_empty = cells[col("crack_initiation_joints")].is_empty();
-        assert_eq!(ci_empty, r % 2 == 0, "realization {r}");
+        assert_eq!(ci_empty, r.is_multiple_of(2), "realization {r}");
     }
     assert_eq!(seen, R);
 

@@ -327,7 +327,7 @@ async fn a_rebuild_equals_the_aggregates_kept_result_by_result() {
         let peak = s.peak_stress_mpa;
         s.crack_states.peak = Some(common::crack_state(peak, stored));
         s.crack_states.stop = Some(common::crack_state(0.4 * peak, stored + 3));
-        if stored % 2 == 0 {
+        if stored.is_multiple_of(2) {
             s.crack_states.crack_initiation = Some(common::crack_state(0.4 * peak, stored));
         }
         if stored == 5 {

@@ -517,7 +517,9 @@ pub async fn rebuild_point_stats(
     .await?;
     // In storing order, in chunks of VALUES_PER_CHUNK, as the queue appends them; the state
     // sums in the same order, so they equal the kept ones exactly.
-    type Point = (Vec<(f64, Option<f64>, Option<f64>)>, StateTotals);
+    /// Peak, E and ν of one result.
+    type Values = (f64, Option<f64>, Option<f64>);
+    type Point = (Vec<Values>, StateTotals);
     let mut lists: HashMap<i64, Point> = HashMap::new();
     for (p, peak, e, nu, states) in values {
         let entry = lists.entry(p).or_default();
@@ -536,7 +538,7 @@ pub async fn rebuild_point_stats(
     }
     for (p, (list, totals)) in lists {
         for (chunk, part) in list.chunks(VALUES_PER_CHUNK).enumerate() {
-            let bytes = |f: fn(&(f64, Option<f64>, Option<f64>)) -> Option<f64>| -> Vec<u8> {
+            let bytes = |f: fn(&Values) -> Option<f64>| -> Vec<u8> {
                 part.iter()
                     .filter_map(f)
                     .flat_map(f64::to_le_bytes)

@@ -276,6 +276,18 @@ async fn big_sweep_empty(db: &Db, points: usize, realizations: u32) -> i64 {
     id
 }
 
+/// The summary JSON of every benchmark result: only its crack states (all four defined, so
+/// each point has four `point_state_stats` rows, as a UCS sweep does).
+fn bench_summary() -> String {
+    let states = grainfrac_core::summary::CrackStates {
+        crack_initiation: Some(common::crack_state(70.0, 1)),
+        crack_damage: Some(common::crack_state(130.0, 4)),
+        peak: Some(common::crack_state(160.0, 9)),
+        stop: Some(common::crack_state(60.0, 20)),
+    };
+    serde_json::json!({ "crack_states": states }).to_string()
+}
+
 /// Build a sweep of `points × realizations` results directly in SQL; its id.
 async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
     let id = big_sweep_empty(db, points, realizations).await;
@@ -295,10 +307,12 @@ async fn big_sweep(db: &Db, points: usize, realizations: u32) -> i64 {
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50,
              abs(random()) % 50, abs(random()) % 50, abs(random()) % 50, 0,
-             160, 14000, 20500, 300000, 25.0, 1.7e8, 0.004, 'post_peak_drop', 0, '{}'
+             160, 14000, 20500, 300000, 25.0, 1.7e8, 0.004,
+             CASE WHEN random() % 10 = 0 THEN 'max_axial_strain' ELSE 'post_peak_drop' END, 0, ?2
          FROM jobs WHERE sweep_id = ?1",
     )
     .bind(id)
+    .bind(bench_summary())
     .execute(&mut *tx)
     .await
     .unwrap();
@@ -427,7 +441,24 @@ async fn main() {
     // Where the time goes: reading the per-point rows, and the Weibull fits alone.
     let mut fetch = Vec::new();
     let mut fits = Vec::new();
+    let mut states = Vec::new();
     for _ in 0..5 {
+        let t = Instant::now();
+        let n_states = sqlx::query("SELECT * FROM point_state_stats WHERE sweep_id = ?1")
+            .bind(id)
+            .fetch_all(&db.reader)
+            .await
+            .unwrap()
+            .len();
+        let n_stops = sqlx::query("SELECT * FROM point_stop_reasons WHERE sweep_id = ?1")
+            .bind(id)
+            .fetch_all(&db.reader)
+            .await
+            .unwrap()
+            .len();
+        states.push(t.elapsed().as_secs_f64() * 1000.0);
+        assert_eq!(n_states, 4 * points);
+        assert!(n_stops >= points);
         let t = Instant::now();
         // (point, peak, E, ν) per chunk.
         type Chunk = (i64, Vec<u8>, Vec<u8>, Vec<u8>);
@@ -477,6 +508,10 @@ async fn main() {
     println!(
         "| of which: Weibull fits          |  |  | {:>16.1} |",
         median(fits)
+    );
+    println!(
+        "| of which: crack-state and stop-reason rows |  |  | {:>16.1} |",
+        median(states)
     );
     println!("(setup: {setup:.1} s to insert the sweep and its results directly)");
     println!(

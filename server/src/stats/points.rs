@@ -261,6 +261,10 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
             .bind(id)
             .fetch_all(pool)
             .await?;
+    // The four reads are independent: run them side by side on the read pool (the crack-state
+    // rows, about 30 values each, cost as much as the value chunks when read one after the
+    // other). Like the sequential reads before, they are separate statements, so a result
+    // stored meanwhile may show in one and not another until the cache's next refresh.
     let rows = sqlx::query(
         "SELECT point_id, n, peak_sum, peak_sum_sq, peak_min, peak_max,
                 e_sum, e_sum_sq, e_min, e_max, nu_sum, nu_sum_sq, nu_min, nu_max,
@@ -270,24 +274,22 @@ pub async fn compute_stats(pool: &SqlitePool, id: i64) -> AppResult<StatsRespons
          FROM point_stats WHERE sweep_id = ?1",
     )
     .bind(id)
-    .fetch_all(pool)
-    .await?;
+    .fetch_all(pool);
     let state_rows = sqlx::query(SELECT_STATE_STATS.as_str())
         .bind(id)
-        .fetch_all(pool)
-        .await?;
-    let stops: Vec<(i64, String, i64)> =
-        sqlx::query_as("SELECT point_id, reason, n FROM point_stop_reasons WHERE sweep_id = ?1")
-            .bind(id)
-            .fetch_all(pool)
-            .await?;
+        .fetch_all(pool);
+    let stops = sqlx::query_as::<_, (i64, String, i64)>(
+        "SELECT point_id, reason, n FROM point_stop_reasons WHERE sweep_id = ?1",
+    )
+    .bind(id)
+    .fetch_all(pool);
     // In table order (by point, then chunk: the primary key), which the sweep index does
     // not give; sorted below.
     let chunks =
         sqlx::query("SELECT point_id, peak, e, nu, chunk FROM point_values WHERE sweep_id = ?1")
             .bind(id)
-            .fetch_all(pool)
-            .await?;
+            .fetch_all(pool);
+    let (rows, state_rows, stops, chunks) = tokio::try_join!(rows, state_rows, stops, chunks)?;
     // The numerics are CPU work: off the async runtime.
     tokio::task::spawn_blocking(move || {
         assemble(id, axes, points, &rows, &chunks, &state_rows, &stops)

@@ -5,7 +5,8 @@
 # kind on its own routes) and fail on any finding: an undocumented status, a schema-valid request refused,
 # a response that does not match its schema, a secured route that answers without its token...
 # Last, a Python client generated from the document (openapi-python-client) does one submit ->
-# status -> stats round trip (round_trip.py).
+# status -> stats round trip (round_trip.py), and real answers with crack states and null moduli
+# are validated against their schemas (real_responses.py).
 #
 # Usage: server/tests/openapi/check.sh [SERVER_BINARY]
 #   SERVER_BINARY          default target/debug/grainfrac-server (build it first)
@@ -108,6 +109,9 @@ if [ -d "$work/client/grainfrac_client" ]; then
   "$venv/bin/python" server/tests/openapi/round_trip.py "$work/client" "$base" "$submitter" \
     scenes/ucs-granite.json || status=1
 fi
+
+echo "== real /stats and /results answers (crack states, null E and nu) against their schemas"
+"$venv/bin/python" server/tests/openapi/real_responses.py "$bin" || status=1
 
 if [ "$status" != 0 ]; then
   echo "the OpenAPI check failed (above); the end of the server log:" >&2

@@ -53,7 +53,10 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
             let _ = write!(out, ",{state}_{col}");
         }
     }
-    out.push_str(",ygeo_mode_i,ygeo_mode_ii,ygeo_mixed,mode_mixity_median\n");
+    out.push_str(
+        ",ygeo_mode_i,ygeo_mode_ii,ygeo_mixed,mode_mixity_median,\
+         max_balance_error,max_kinetic_ratio_before_peak\n",
+    );
     for r in rows {
         let _ = write!(out, "{},{}", r.job, r.point);
         for a in axes {
@@ -115,7 +118,7 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
         let kinds = [&y.intraphase, &y.homophase, &y.interphase];
         let _ = writeln!(
             out,
-            ",{},{},{},{}",
+            ",{},{},{},{},{},{}",
             kinds.iter().map(|m| m.mode_i).sum::<u64>(),
             kinds.iter().map(|m| m.mode_ii).sum::<u64>(),
             kinds.iter().map(|m| m.mixed).sum::<u64>(),
@@ -123,6 +126,8 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
                 .mode_mixity_deciles
                 .as_ref()
                 .and_then(|d| (d.len() == 11).then(|| d[5]))),
+            r.max_balance_error,
+            r.max_kinetic_ratio_before_peak,
         );
     }
     out

@@ -81,6 +81,11 @@ pub struct ResultRow {
     /// Joints and Kranz cracks at crack initiation, crack damage, the peak and the stop (each
     /// null where the state is not defined, and all null in summaries from before them).
     pub crack_states: grainfrac_core::summary::CrackStates,
+    /// The largest energy balance error of the run's curve samples (0 in summaries from before
+    /// it existed).
+    pub max_balance_error: f64,
+    /// The largest kinetic energy over work put in up to the peak (0 in older summaries).
+    pub max_kinetic_ratio_before_peak: f64,
     /// Wall time of the realization, s.
     pub wall_s: f64,
     /// Explicit steps taken.
@@ -164,7 +169,9 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 json_extract(r.summary, '$.crack_initiation_count_mpa'),
                 json_extract(r.summary, '$.cracks_ygeo'),
                 json_extract(r.summary, '$.mode_mixity_deciles'),
-                json_extract(r.summary, '$.crack_states')
+                json_extract(r.summary, '$.crack_states'),
+                json_extract(r.summary, '$.max_balance_error'),
+                json_extract(r.summary, '$.max_kinetic_ratio_before_peak')
          FROM results r JOIN points p ON p.id = r.point_id
          WHERE r.sweep_id = ?1 AND r.id > ?2 ORDER BY r.job_id",
     )
@@ -220,6 +227,8 @@ pub async fn load_rows_since(pool: &SqlitePool, id: i64, since: i64) -> AppResul
                 cracks_ygeo: json_column(r, 32, "cracks_ygeo")?.unwrap_or_default(),
                 mode_mixity_deciles: json_column(r, 33, "mode_mixity_deciles")?,
                 crack_states: json_column(r, 34, "crack_states")?.unwrap_or_default(),
+                max_balance_error: r.get::<Option<f64>, _>(35).unwrap_or(0.0),
+                max_kinetic_ratio_before_peak: r.get::<Option<f64>, _>(36).unwrap_or(0.0),
             })
         })
         .collect()

@@ -215,7 +215,7 @@ async fn brazilian_nulls_new_row_fields_and_statistics_at_each_crack_state() {
         friction_j,contact_j,energy_balance_error";
     let old: Vec<&str> = old.split(',').collect();
     assert_eq!(&header[..old.len()], &old[..]);
-    assert_eq!(header.len(), old.len() + 2 + 4 * 13 + 4);
+    assert_eq!(header.len(), old.len() + 2 + 4 * 13 + 4 + 2);
     assert_eq!(header[old.len()], "crack_initiation_lsr_mpa");
     assert_eq!(header[old.len() + 2], "crack_initiation_stress_mpa");
     assert_eq!(
@@ -223,8 +223,10 @@ async fn brazilian_nulls_new_row_fields_and_statistics_at_each_crack_state() {
         "crack_damage_transgranular_cracks"
     );
     assert_eq!(header[old.len() + 2 + 3 * 13 + 1], "stop_axial_strain");
-    assert_eq!(header[header.len() - 1], "mode_mixity_median");
-    assert_eq!(header[header.len() - 2], "ygeo_mixed");
+    assert_eq!(header[header.len() - 3], "mode_mixity_median");
+    assert_eq!(header[header.len() - 4], "ygeo_mixed");
+    assert_eq!(header[header.len() - 2], "max_balance_error");
+    assert_eq!(header[header.len() - 1], "max_kinetic_ratio_before_peak");
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let mut seen = 0;
     for line in lines {
@@ -270,6 +272,11 @@ async fn brazilian_nulls_new_row_fields_and_statistics_at_each_crack_state() {
             1e-14,
         );
         assert_eq!(num("ygeo_mixed"), (30 + r + 6 + 9) as f64);
+        assert_eq!(num("max_balance_error"), want.max_balance_error);
+        assert_eq!(
+            num("max_kinetic_ratio_before_peak"),
+            want.max_kinetic_ratio_before_peak
+        );
         approx(
             &json!(num("mode_mixity_median")),
             0.5 + 0.001 * r as f64,

@@ -47,6 +47,8 @@ impl Runner for Instant0 {
                 mode_mixity_deciles: None,
                 crack_states: Default::default(),
                 energy: EnergyBudget::default(),
+                max_balance_error: 0.0,
+                max_kinetic_ratio_before_peak: 0.0,
                 stopped_because: "benchmark".into(),
                 scene: Value::Null,
                 core_version: "bench".into(),

@@ -117,6 +117,8 @@ fn summary_of(scene: &Value) -> Summary {
         mode_mixity_deciles: None,
         crack_states: Default::default(),
         energy: EnergyBudget::default(),
+        max_balance_error: 0.0,
+        max_kinetic_ratio_before_peak: 0.0,
         stopped_because: "post_peak_drop".into(),
         scene: scene.clone(),
         core_version: "test".into(),

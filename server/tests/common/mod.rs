@@ -231,6 +231,8 @@ pub fn summary(seed: u64, realization: u64, peak: f64, e_gpa: f64, nu: f64) -> S
             balance_error: 0.004,
             ..EnergyBudget::default()
         },
+        max_balance_error: 0.004,
+        max_kinetic_ratio_before_peak: 0.0,
         stopped_because: "post_peak_drop".into(),
         scene: json!({}),
         core_version: "0.1.0".into(),

@@ -303,7 +303,12 @@ fn readme_verification_rows_name_existing_tests() {
                 continue;
             };
             named += 1;
-            let path = format!("core/tests/{f}");
+            // A bare file name is an integration test of the core; a path is from the root.
+            let path = if f.contains('/') {
+                f.clone()
+            } else {
+                format!("core/tests/{f}")
+            };
             let source = std::fs::read_to_string(root.join(&path)).unwrap_or_default();
             if !source.contains(&format!("fn {token}(")) {
                 problems.push(format!("README.md:{}: no `fn {token}` in {path}", n + 1));

@@ -121,6 +121,21 @@ mod tests {
         v
     }
 
+    /// Every joint law of `a` equals `b`'s to the relative tolerance `tol`.
+    fn assert_laws_close(a: &Scene, b: &Scene, tol: f64) {
+        let close = |x: f64, y: f64| (x - y).abs() <= tol * y.abs().max(1e-12);
+        for (a, b) in laws(a).iter().zip(laws(b)) {
+            assert!(
+                close(a.tensile_strength_mpa, b.tensile_strength_mpa)
+                    && close(a.cohesion_mpa, b.cohesion_mpa)
+                    && close(a.friction_angle_deg, b.friction_angle_deg)
+                    && close(a.fracture_energy_i_j_m2, b.fracture_energy_i_j_m2)
+                    && close(a.fracture_energy_ii_j_m2, b.fracture_energy_ii_j_m2),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+
     #[test]
     fn the_shipped_granite_scenes_are_the_calibrated_transform_of_the_mineral_laws() {
         for (base, shipped) in [
@@ -135,17 +150,7 @@ mod tests {
         ] {
             let mut s = scene(base);
             StrengthScaling::GRANITE.apply(&mut s);
-            let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1e-12);
-            for (a, b) in laws(&s).iter().zip(laws(&scene(shipped))) {
-                assert!(
-                    close(a.tensile_strength_mpa, b.tensile_strength_mpa)
-                        && close(a.cohesion_mpa, b.cohesion_mpa)
-                        && close(a.friction_angle_deg, b.friction_angle_deg)
-                        && close(a.fracture_energy_i_j_m2, b.fracture_energy_i_j_m2)
-                        && close(a.fracture_energy_ii_j_m2, b.fracture_energy_ii_j_m2),
-                    "{a:?} vs shipped {b:?}"
-                );
-            }
+            assert_laws_close(&s, &scene(shipped), 1e-4);
         }
     }
 
@@ -165,17 +170,7 @@ mod tests {
             StrengthScaling::CONVENTIONAL.apply(&mut s);
             let c = scene(conventional);
             assert_eq!(c.grains.model, crate::scene::GrainModel::None);
-            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
-            for (a, b) in laws(&s).iter().zip(laws(&c)) {
-                assert!(
-                    close(a.tensile_strength_mpa, b.tensile_strength_mpa)
-                        && close(a.cohesion_mpa, b.cohesion_mpa)
-                        && close(a.friction_angle_deg, b.friction_angle_deg)
-                        && close(a.fracture_energy_i_j_m2, b.fracture_energy_i_j_m2)
-                        && close(a.fracture_energy_ii_j_m2, b.fracture_energy_ii_j_m2),
-                    "{a:?} vs {b:?}"
-                );
-            }
+            assert_laws_close(&s, &c, 1e-12);
             // Everything else is the granite scene's.
             s.grains.model = c.grains.model;
             (s.phases, s.boundaries) = (c.phases.clone(), c.boundaries.clone());

@@ -258,6 +258,17 @@ mod tests {
     use super::super::curve::CurvePoint;
     use super::*;
 
+    /// A compression test that measures everything, in plane strain or not.
+    fn compression(plane_strain: bool) -> MeasureSpec {
+        MeasureSpec {
+            stress_offset_mpa: 0.0,
+            elastic_constants: true,
+            crack_damage: true,
+            plane_strain,
+            compression: true,
+        }
+    }
+
     /// A plane-strain elastic-brittle compression curve with slope M and lateral ratio ν'.
     fn synthetic(m_mpa: f64, nu_prime: f64, peak_strain: f64) -> Curve {
         let mut c = Curve::default();
@@ -294,13 +305,7 @@ mod tests {
         let m_mpa = e / (1.0 - nu * nu);
         let nu_p = nu / (1.0 - nu);
         let c = synthetic(m_mpa, nu_p, 0.003);
-        let spec = MeasureSpec {
-            stress_offset_mpa: 0.0,
-            elastic_constants: true,
-            crack_damage: true,
-            plane_strain: true,
-            compression: true,
-        };
+        let spec = compression(true);
         let r = measure(&c, spec);
         assert_eq!(r.peak_index, 150);
         assert!((r.peak_stress_mpa - m_mpa * 0.003).abs() < 1e-9);
@@ -321,13 +326,7 @@ mod tests {
             p.broken_total = 0;
             p.volumetric_strain = p.axial_strain;
         }
-        let spec = MeasureSpec {
-            stress_offset_mpa: 0.0,
-            elastic_constants: true,
-            crack_damage: true,
-            plane_strain: false,
-            compression: true,
-        };
+        let spec = compression(false);
         let r = measure(&c, spec);
         assert_eq!(r.crack_initiation_count_mpa, None);
         assert_eq!(r.crack_damage_mpa, None);
@@ -393,13 +392,7 @@ mod tests {
         // CD (dε_v/dσ = 0) at σ = ci + (1 − ν')/(2bM) = 180 MPa.
         let b = (1.0 - nu_p) / (2.0 * m * 40.0);
         let c = cracking(m, nu_p, p, ci, b);
-        let spec = MeasureSpec {
-            stress_offset_mpa: 0.0,
-            elastic_constants: true,
-            crack_damage: true,
-            plane_strain: false,
-            compression: true,
-        };
+        let spec = compression(false);
         let r = measure(&c, spec);
         let ds = p / 2000.0;
         assert!((r.tangent_slope_mpa - m).abs() < 1e-6 * m, "{r:?}");
@@ -425,13 +418,7 @@ mod tests {
     #[test]
     fn crack_volumetric_strain_that_never_departs_gives_the_peak() {
         let c = cracking(70e3, 0.35, 200.0, 250.0, 1e-7);
-        let spec = MeasureSpec {
-            stress_offset_mpa: 0.0,
-            elastic_constants: true,
-            crack_damage: true,
-            plane_strain: false,
-            compression: true,
-        };
+        let spec = compression(false);
         let r = measure(&c, spec);
         assert_eq!(r.crack_initiation_mpa, Some(r.peak_stress_mpa));
         // The same after a loading-ramp transient in which the load rises to 10 MPa before the

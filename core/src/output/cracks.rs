@@ -165,7 +165,7 @@ fn range(values: impl Iterator<Item = f64>, pad_top: f64) -> (f64, f64) {
 // Layout, px.
 const LEFT: f64 = 72.0;
 const PLOT_W: f64 = 520.0;
-const LEGEND_W: f64 = 210.0;
+const LEGEND_W: f64 = 240.0;
 const TOP: f64 = 40.0;
 const STRESS_H: f64 = 250.0;
 const GAP: f64 = 24.0;
@@ -505,7 +505,7 @@ pub fn cracks_svg(curve: &Curve, title: &str, markers: StressMarkers) -> String 
     if rate_max > 0.0 {
         let _ = writeln!(
             out,
-            "<line x1=\"{lx:.2}\" y1=\"{0:.2}\" x2=\"{1:.2}\" y2=\"{0:.2}\" stroke=\"#111111\"/><text x=\"{2:.2}\" y=\"{ly:.2}\">crack rate (max {3:.0} per 0.01 %)</text>",
+            "<line x1=\"{lx:.2}\" y1=\"{0:.2}\" x2=\"{1:.2}\" y2=\"{0:.2}\" stroke=\"#111111\"/><text x=\"{2:.2}\" y=\"{ly:.2}\">crack rate (max {3:.0}/0.01 %)</text>",
             ly - 4.0,
             lx + 14.0,
             lx + 20.0,

@@ -54,7 +54,7 @@ pub struct Config {
     /// file on the same database is not queued twice: a restart watches the existing sweep.
     #[arg(long, value_name = "SWEEP.json")]
     pub submit: Option<PathBuf>,
-    /// With --submit: wait until that sweep is done, write sweep-<id>-results.csv beside the
+    /// With --submit: wait until that sweep is done, write `sweep-<id>-results.csv` beside the
     /// database, print its statistics table and where the results are on stdout (progress and
     /// logs on stderr), then shut down (exit code 1 if a job failed).
     #[arg(long, requires = "submit")]

@@ -59,7 +59,7 @@ fn shape_integral(xi: f64) -> f64 {
 /// Failure mode of a broken joint (docs/physics.md §4).
 ///
 /// Two classifications use it. The primary one, [`FailureMode::from_mixity`], reads the share
-/// of the joint's dissipated energy spent in sliding. The second, [`SofteningState::ygeo_mode`],
+/// of the joint's dissipated energy spent in sliding. The second, `SofteningState::ygeo_mode`,
 /// is the label of Y-Geo (Mahabadi et al. 2012), kept for comparison with that code: which of
 /// opening and slip ever passed its peak.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -114,7 +114,7 @@ pub struct BrokenJoint {
     pub kind: BoundaryKind,
     /// How it failed, by dissipated energy ([`FailureMode::from_mixity`]).
     pub mode: FailureMode,
-    /// How Y-Geo would label it ([`SofteningState::ygeo_mode`]).
+    /// How Y-Geo would label it (`ygeo_mode` of its softening history).
     pub ygeo_mode: FailureMode,
     /// Mode mixity β = W_II/(W_I + W_II): the share of the energy this joint dissipated (softening
     /// and the elastic energy released at breakage) that was spent in sliding, 0..1.

@@ -42,6 +42,16 @@ pub struct CrackCounts {
 }
 
 impl CrackCounts {
+    /// All kinds together, by mode.
+    pub fn by_mode(&self) -> ModeCounts {
+        let kinds = [&self.intraphase, &self.homophase, &self.interphase];
+        ModeCounts {
+            mode_i: kinds.iter().map(|m| m.mode_i).sum(),
+            mode_ii: kinds.iter().map(|m| m.mode_ii).sum(),
+            mixed: kinds.iter().map(|m| m.mixed).sum(),
+        }
+    }
+
     /// Recompute `total` from the nine counts.
     pub fn with_total(mut self) -> Self {
         self.total = self.intraphase.total() + self.homophase.total() + self.interphase.total();

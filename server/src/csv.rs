@@ -114,14 +114,13 @@ pub fn to_csv(axes: &[String], rows: &[ResultRow]) -> String {
         for (_, state) in r.crack_states.named() {
             state_cells(&mut out, state);
         }
-        let y = &r.cracks_ygeo;
-        let kinds = [&y.intraphase, &y.homophase, &y.interphase];
+        let y = r.cracks_ygeo.by_mode();
         let _ = writeln!(
             out,
             ",{},{},{},{},{},{}",
-            kinds.iter().map(|m| m.mode_i).sum::<u64>(),
-            kinds.iter().map(|m| m.mode_ii).sum::<u64>(),
-            kinds.iter().map(|m| m.mixed).sum::<u64>(),
+            y.mode_i,
+            y.mode_ii,
+            y.mixed,
             opt(r
                 .mode_mixity_deciles
                 .as_ref()
@@ -157,7 +156,7 @@ fn state_cells(out: &mut String, state: Option<&CrackState>) {
         return;
     };
     let j = s.joints.with_total();
-    let kinds = [&j.intraphase, &j.homophase, &j.interphase];
+    let modes = j.by_mode();
     let k = &s.kranz;
     let _ = write!(
         out,
@@ -168,9 +167,9 @@ fn state_cells(out: &mut String, state: Option<&CrackState>) {
         j.intraphase.total(),
         j.homophase.total(),
         j.interphase.total(),
-        kinds.iter().map(|m| m.mode_i).sum::<u64>(),
-        kinds.iter().map(|m| m.mode_ii).sum::<u64>(),
-        kinds.iter().map(|m| m.mixed).sum::<u64>(),
+        modes.mode_i,
+        modes.mode_ii,
+        modes.mixed,
         k.grain_boundary.cracks,
         k.intragranular.cracks,
         k.intergranular.cracks,

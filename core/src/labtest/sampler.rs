@@ -189,10 +189,7 @@ impl<'a> Sampler<'a> {
         let lateral = frame.lateral_strain(solver, solver.mesh());
         let counts = solver.crack_counts();
         let energy = solver.energy();
-        let mut by_mode = [0u64; 3];
-        for b in solver.broken_joints() {
-            by_mode[b.mode as usize - 1] += 1;
-        }
+        let by_mode = counts.by_mode();
         let point = CurvePoint {
             time_s: solver.time_s(),
             axial_strain: axial,
@@ -203,9 +200,9 @@ impl<'a> Sampler<'a> {
             broken_intraphase: counts.intraphase.total(),
             broken_homophase: counts.homophase.total(),
             broken_interphase: counts.interphase.total(),
-            broken_mode_i: by_mode[0],
-            broken_mode_ii: by_mode[1],
-            broken_mixed: by_mode[2],
+            broken_mode_i: by_mode.mode_i,
+            broken_mode_ii: by_mode.mode_ii,
+            broken_mixed: by_mode.mixed,
             platen_force_n: force,
             kinetic_j: energy.kinetic_j,
             external_j: energy.external_j + solver.initial_energy_j(),

@@ -230,9 +230,10 @@ pub fn state_contribution(peak: f64, state: &CrackState) -> StateContribution {
         for (k, m) in kinds.iter().enumerate() {
             values[3 + k] = m.total() as f64 / joints;
         }
-        values[6] = kinds.iter().map(|m| m.mode_i).sum::<u64>() as f64 / joints;
-        values[7] = kinds.iter().map(|m| m.mode_ii).sum::<u64>() as f64 / joints;
-        values[8] = kinds.iter().map(|m| m.mixed).sum::<u64>() as f64 / joints;
+        let modes = j.by_mode();
+        values[6] = modes.mode_i as f64 / joints;
+        values[7] = modes.mode_ii as f64 / joints;
+        values[8] = modes.mixed as f64 / joints;
     }
     if kranz_ok {
         for (k, t) in state.kranz.all().iter().enumerate() {

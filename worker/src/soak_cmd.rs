@@ -20,6 +20,7 @@ use std::fmt::Write as _;
 use std::fs;
 use std::time::Instant;
 
+use grainfrac_core::labtest::curve::ENERGY_CHECK_MIN_WORK_FRACTION;
 use grainfrac_core::labtest::{RunOptions, run_scene};
 use grainfrac_core::output::write_results;
 use grainfrac_core::solver::{Control, Hook, Solver, SolverError};
@@ -63,12 +64,8 @@ pub struct Monitor {
 /// A solver hook that records the energy budget at every monitor (it only observes).
 #[derive(Debug, Clone, Default)]
 pub struct EnergyTrace {
-    last_step: Option<u64>,
-    last: EnergyBudget,
     /// Every monitor, in order.
     pub monitors: Vec<Monitor>,
-    /// The largest change of each term ([`TERMS`] order) between two monitors, J, and its step.
-    pub jumps: [(f64, u64); 7],
     /// The step at which the solver's energy check fired, if it did.
     pub energy_growth_step: Option<u64>,
 }
@@ -76,33 +73,39 @@ pub struct EnergyTrace {
 impl EnergyTrace {
     fn record(&mut self, s: &Solver) {
         let step = s.energy_step();
-        if self.last_step == Some(step) {
+        if self.monitors.last().map(|m| m.step) == Some(step) {
             return;
         }
         let b = s.energy();
-        if self.last_step.is_some() {
-            for (k, (now, before)) in terms(&b).iter().zip(terms(&self.last)).enumerate() {
-                let d = (now - before).abs();
-                if d > self.jumps[k].0 {
-                    self.jumps[k] = (d, step);
-                }
-            }
-        }
         self.monitors.push(Monitor {
             step,
             input_j: b.external_j + s.initial_energy_j(),
             balance_error: b.balance_error,
             terms: terms(&b),
         });
-        (self.last_step, self.last) = (Some(step), b);
     }
 
-    /// The monitors that count: work put in at least 1 % of the last monitor's.
+    /// The largest change of each term ([`TERMS`] order) between two consecutive monitors, J,
+    /// with the step of the later one (0 J at step 0 when there are fewer than two).
+    pub fn jumps(&self) -> [(f64, u64); 7] {
+        let mut out = [(0.0, 0); 7];
+        for w in self.monitors.windows(2) {
+            for (k, jump) in out.iter_mut().enumerate() {
+                let d = (w[1].terms[k] - w[0].terms[k]).abs();
+                if d > jump.0 {
+                    *jump = (d, w[1].step);
+                }
+            }
+        }
+        out
+    }
+
+    /// The monitors that count: work put in at least 1 % of the last monitor's (the curve's
+    /// rule, [`ENERGY_CHECK_MIN_WORK_FRACTION`]).
     fn counted(&self) -> impl Iterator<Item = &Monitor> {
-        let floor = self
-            .monitors
-            .last()
-            .map_or(f64::INFINITY, |m| 0.01 * m.input_j);
+        let floor = self.monitors.last().map_or(f64::INFINITY, |m| {
+            ENERGY_CHECK_MIN_WORK_FRACTION * m.input_j
+        });
         self.monitors
             .iter()
             .filter(move |m| m.input_j > 0.0 && m.input_j >= floor)
@@ -323,7 +326,7 @@ fn anomaly(row: &SoakRow, limit: f64) -> String {
             let _ = writeln!(out, "failed: {e}");
         }
     }
-    for (name, (j, step)) in TERMS.iter().zip(row.trace.jumps) {
+    for (name, (j, step)) in TERMS.iter().zip(row.trace.jumps()) {
         let _ = writeln!(out, "largest {name} jump {j:.6e} J at step {step}");
     }
     out
@@ -356,7 +359,7 @@ fn cells(r: &SoakRow, limit: f64) -> Vec<String> {
         format!("{:.5}", r.trace.max_balance_error()),
         kin,
     ];
-    c.extend(r.trace.jumps.iter().map(|(j, _)| format!("{j:.3e}")));
+    c.extend(r.trace.jumps().iter().map(|(j, _)| format!("{j:.3e}")));
     c.push(
         r.trace
             .first_anomaly(limit)
@@ -453,6 +456,10 @@ mod tests {
         assert_eq!(t.max_balance_error(), 0.007);
         assert_eq!(t.first_anomaly(0.005), Some(300));
         assert_eq!(t.first_anomaly(0.01), None);
+        assert_eq!(t.jumps(), [(0.0, 0); 7], "no terms, no jumps");
+        t.monitors[2].terms[4] = 3.0;
+        t.monitors[3].terms[4] = 2.0;
+        assert_eq!(t.jumps()[4], (3.0, 200));
         t.energy_growth_step = Some(250);
         assert_eq!(t.first_anomaly(0.005), Some(250));
         assert_eq!(t.first_anomaly(0.01), Some(250));

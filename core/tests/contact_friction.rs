@@ -11,7 +11,8 @@
 mod common;
 
 use common::{Model, blocks};
-use grainfrac_core::contact::{ContactParams, ContactSystem, Platen};
+use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState, Platen};
+use grainfrac_core::topology::FdemMesh;
 
 const MU: f64 = 0.5;
 const G: f64 = 10.0;
@@ -183,4 +184,92 @@ fn block_sliding_on_a_fixed_block_stops_after_v0_squared_over_2_mu_g() {
         (dissipated - ke0).abs() < 0.02 * ke0,
         "dissipated {dissipated} vs {ke0}"
     );
+}
+
+/// Work the bodies do on the contact, W = −Σ ½(F^{n−1} + F^n)·(x^n − x^{n−1}), against what the
+/// contact books, ΔE + ΣD (stored energy, normal and slip spring, and friction dissipation), for
+/// a wedge driven into a block's top face, pushed sideways, pressed deeper (the contact grows, so
+/// its tangent spring stiffens) and pulled out. Returns the largest |ΔE + ΣD − W| over the run,
+/// the friction dissipation, both over the largest stored energy, and the smallest D of a step
+/// (J/m).
+fn driven_wedge_books(sideways_m: f64, mu: f64) -> (f64, f64, f64) {
+    //        ╲    ╱   wedge, tip at (0.15, 0.2), driven: down d₁, sideways s, down to d₂, out
+    //   ──────╲╱──────  top face of a fixed 4 × 2 block
+    let mut tri = blocks(&[(0.0, 0.0, 0.4, 0.2, 4, 2)]);
+    let base = tri.points.len() as u32;
+    tri.points.extend([[0.15, 0.2], [0.19, 0.26], [0.11, 0.26]]);
+    tri.triangles.push([base, base + 1, base + 2]);
+    tri.triangle_grain.push(1);
+    tri.triangle_phase.push(0);
+    let mesh = FdemMesh::from_triangulation(&tri);
+    let wedge = FdemMesh::tri_nodes(mesh.n_triangles() - 1);
+    let params = ContactParams {
+        penalty_pa: 1e9,
+        tangential_ratio: 0.1,
+        friction: mu,
+        skin_m: 1e-3,
+    };
+    let mut cs = ContactSystem::new(&mesh, params);
+    let n = mesh.n_nodes();
+    let (x0, y0) = (mesh.node_x.clone(), mesh.node_y.clone());
+    let (dt, steps) = (1e-6, 2000);
+    // The wedge's offset (m) at step s of four phases of `steps` each.
+    let (d1, d2) = (2e-4, 8e-4);
+    let offset = |s: usize| -> [f64; 2] {
+        let f = (s % steps) as f64 / steps as f64;
+        match s / steps {
+            0 => [0.0, -d1 * f],
+            1 => [sideways_m * f, -d1],
+            2 => [sideways_m, -d1 - (d2 - d1) * f],
+            _ => [sideways_m, -d2 + (d2 + 1e-4) * f],
+        }
+    };
+    let (mut x, mut y) = (x0.clone(), y0.clone());
+    let (mut vx, mut vy) = (vec![0.0; n], vec![0.0; n]);
+    let (mut fx_old, mut fy_old) = (vec![0.0; n], vec![0.0; n]);
+    let (mut work, mut dissipated, mut min_d) = (0.0, 0.0, f64::MAX);
+    let (mut worst, mut e_max) = (0.0f64, 0.0f64);
+    for s in 0..4 * steps {
+        let o = offset(s);
+        for &i in &wedge {
+            let (nx, ny) = (x0[i] + o[0], y0[i] + o[1]);
+            (vx[i], vy[i]) = ((nx - x[i]) / dt, (ny - y[i]) / dt);
+            (x[i], y[i]) = (nx, ny);
+        }
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        let st = cs.compute(
+            NodalState::new(&x, &y, &vx, &vy, &mut fx, &mut fy),
+            dt,
+            &mut [],
+        );
+        for &i in &wedge {
+            work -= 0.5 * ((fx_old[i] + fx[i]) * vx[i] + (fy_old[i] + fy[i]) * vy[i]) * dt;
+        }
+        dissipated += st.friction_dissipated_j;
+        min_d = min_d.min(st.friction_dissipated_j);
+        e_max = e_max.max(st.contact_energy_j);
+        worst = worst.max((st.contact_energy_j + dissipated - work).abs());
+        (fx_old, fy_old) = (fx, fy);
+    }
+    (worst / e_max, dissipated / e_max, min_d)
+}
+
+#[test]
+fn a_growing_sticking_contact_closes_its_books_and_creates_no_energy() {
+    // Frictionless, then sideways less than the pre-slip (the wedge sticks) and more (it slides).
+    for (sideways, mu) in [(0.0, 0.0), (2e-5, MU), (2e-3, MU)] {
+        let (err, dissipated, min_d) = driven_wedge_books(sideways, mu);
+        eprintln!(
+            "sideways {sideways:e} m, μ {mu}: books off by {err:.2e} of the largest stored \
+             energy, friction dissipated {dissipated:.3e} of it, smallest step D {min_d:.3e} J/m"
+        );
+        assert!(
+            err < 1e-5,
+            "the contact's books are off by {err} of its stored energy"
+        );
+        assert!(min_d >= -1e-12, "friction created {min_d} J/m in one step");
+        if mu > 0.0 {
+            assert!(dissipated > 0.0);
+        }
+    }
 }

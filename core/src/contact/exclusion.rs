@@ -3,11 +3,14 @@
 //!
 //! * Two triangles sharing an edge interact only once the cohesive joint on that edge broke.
 //! * Two triangles sharing only a vertex are excluded while they are still connected through
-//!   intact joints around that vertex (the joints hold them; at rest they touch only at the
-//!   point, and under strain a contact there would double-count the joints' stiffness).
+//!   elastic joints around that vertex (the joints hold them; at rest they touch only at the
+//!   point, and under strain a contact there would double-count the joints' stiffness). A joint
+//!   that has passed its peak no longer holds the vertex: it may slip by many micrometres
+//!   before it breaks, and the fan triangles it used to hold together would interpenetrate
+//!   unresisted, then meet contact with that overlap at once when the fan splits (issue 15).
 //!
-//! Vertices are the groups of node copies tied by joints; "connected through intact joints" is
-//! a component label per node, recomputed for the two vertices of a joint when it breaks.
+//! Vertices are the groups of node copies tied by joints; "connected through elastic joints" is
+//! a component label per node, recomputed for the two vertices of a joint when it softens.
 
 use crate::topology::FdemMesh;
 
@@ -32,6 +35,8 @@ pub struct Bonds {
     joint_nodes: Vec<[u32; 4]>,
     /// Whether each joint is broken.
     broken: Vec<bool>,
+    /// Whether each joint has let go of its vertices (softening or broken).
+    loose: Vec<bool>,
     stack: Vec<u32>,
 }
 
@@ -107,6 +112,7 @@ impl Bonds {
             component,
             joint_nodes: mesh.coh_nodes.clone(),
             broken: vec![false; mesh.n_cohesive()],
+            loose: vec![false; mesh.n_cohesive()],
             stack: Vec::new(),
         }
     }
@@ -126,25 +132,50 @@ impl Bonds {
         self.broken[c]
     }
 
-    /// Mark joint `c` broken and relabel the node components of its two vertices.
+    /// Mark joint `c` broken (the pair across it may touch), loosening it first if it was not.
     /// Returns false if it was already broken.
     pub fn break_joint(&mut self, c: usize) -> bool {
         if self.broken[c] {
             return false;
         }
+        self.loosen_joint(c);
         self.broken[c] = true;
-        let [ap, aq, _, _] = self.joint_nodes[c];
-        for node in [ap, aq] {
-            self.relabel(self.vertex[node as usize] as usize);
-        }
         true
     }
 
-    /// The copy across intact joints of `node` through its triangle's edge `k`, if any.
+    /// Joint `c` has passed its peak: it no longer holds its two vertices together, so relabel
+    /// their node components. The pair across it stays excluded until it breaks. Returns which
+    /// of its two vertices (A.P's, A.Q's) split into more components, so that new vertex-sharing
+    /// pairs may touch there (none if it was already loose).
+    pub fn loosen_joint(&mut self, c: usize) -> [bool; 2] {
+        if self.loose[c] {
+            return [false; 2];
+        }
+        self.loose[c] = true;
+        let [ap, aq, _, _] = self.joint_nodes[c];
+        [ap, aq].map(|node| {
+            let v = self.vertex[node as usize] as usize;
+            let before = self.components(v);
+            self.relabel(v);
+            self.components(v) > before
+        })
+    }
+
+    /// How many components vertex `v`'s copies form (distinct labels; a fan has a few copies).
+    fn components(&self, v: usize) -> usize {
+        let range = self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize;
+        let labels = |i: usize| self.component[self.vertex_nodes[i] as usize];
+        range
+            .clone()
+            .filter(|&i| (range.start..i).all(|j| labels(j) != labels(i)))
+            .count()
+    }
+
+    /// The copy across elastic joints of `node` through its triangle's edge `k`, if any.
     fn across(&self, node: u32, k: usize) -> Option<u32> {
         let t = (node / 3) as usize;
         let c = self.edge_joint[t][k];
-        if c == NONE || self.broken[c as usize] {
+        if c == NONE || self.loose[c as usize] {
             return None;
         }
         let [ap, aq, bp, bq] = self.joint_nodes[c as usize];
@@ -154,7 +185,7 @@ impl Bonds {
             .map(|(_, v)| v)
     }
 
-    /// Flood-fill the components of vertex `v`'s copies over intact joints.
+    /// Flood-fill the components of vertex `v`'s copies over elastic joints.
     fn relabel(&mut self, v: usize) {
         let (s, e) = (
             self.vertex_start[v] as usize,
@@ -201,5 +232,71 @@ impl Bonds {
             }
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::topology::structured_rectangle;
+
+    #[test]
+    fn softened_joints_free_the_fan_pairs_and_only_breaks_free_the_pair_across() {
+        // A 4 × 4 grid of squares cut into triangles: the vertex at (0.5, 0.5) has a fan of
+        // eight, joined by eight radial joints in a ring.
+        let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.0, 1.0, 4, 4));
+        let mut bonds = Bonds::new(&mesh);
+        let centre = (0..mesh.n_nodes())
+            .find(|&n| mesh.node_x[n] == 0.5 && mesh.node_y[n] == 0.5)
+            .unwrap();
+        let fan: Vec<u32> = bonds.fan(centre).collect();
+        assert_eq!(fan.len(), 8);
+        let pairs = |b: &Bonds| {
+            let mut free = Vec::new();
+            for (i, &a) in fan.iter().enumerate() {
+                for &t in &fan[i + 1..] {
+                    if b.may_touch(a as usize, t as usize) {
+                        free.push((a, t));
+                    }
+                }
+            }
+            free
+        };
+        assert!(
+            pairs(&bonds).is_empty(),
+            "all joints elastic: the fan is held"
+        );
+        let at_centre: Vec<usize> = (0..mesh.n_cohesive())
+            .filter(|&c| {
+                let [ap, aq, _, _] = mesh.coh_nodes[c];
+                [ap, aq]
+                    .iter()
+                    .any(|&n| bonds.vertex[n as usize] == bonds.vertex[centre])
+            })
+            .collect();
+        assert_eq!(at_centre.len(), 8);
+        // One loose joint leaves the ring connected the other way round: nothing splits.
+        let vertex = bonds.vertex.clone();
+        let centre_end = |c: usize| {
+            let [ap, _, _, _] = mesh.coh_nodes[c];
+            usize::from(vertex[ap as usize] != vertex[centre])
+        };
+        let first = at_centre[0];
+        assert!(!bonds.loosen_joint(first)[centre_end(first)]);
+        assert!(pairs(&bonds).is_empty());
+        assert_eq!(bonds.loosen_joint(first), [false; 2], "already loose");
+        // A second one splits the ring: vertex-sharing pairs across the split may touch.
+        let second = at_centre[3];
+        assert!(bonds.loosen_joint(second)[centre_end(second)]);
+        let free = pairs(&bonds);
+        assert!(!free.is_empty());
+        // Not the pairs across the loose joints: they share an edge and wait for the break.
+        for c in [first, second] {
+            let [ta, tb] = mesh.coh_tris[c];
+            assert!(!bonds.may_touch(ta as usize, tb as usize));
+            assert!(bonds.break_joint(c));
+            assert!(bonds.may_touch(ta as usize, tb as usize));
+        }
+        assert_eq!(pairs(&bonds).len(), free.len() + 2);
     }
 }

@@ -4,7 +4,8 @@
 //! Candidates are the triangles on a free surface: those owning a `boundary_edges` entry and,
 //! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint, each
 //! with the triangles that touch that face at one of its end vertices.
-//! Pairs bonded by intact joints never interact ([`exclusion`]).
+//! Pairs held by joints that have not yet yielded never interact ([`exclusion`]);
+//! [`ContactSystem::activate_softened`] lets go of a vertex once its joints have.
 //!
 //! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
 //! for every joint that broke in that update; then one call of [`ContactSystem::compute`] with
@@ -55,6 +56,7 @@ pub use platen::Platen;
 use crate::topology::FdemMesh;
 use broad::{CellGrid, Circles};
 use exclusion::Bonds;
+use friction::SlipSpring;
 use narrow::Tri;
 use rayon::prelude::*;
 
@@ -136,6 +138,8 @@ pub struct ContactStep {
     pub contact_energy_j: f64,
     /// Narrow-phase pairs tested (the Verlet list's length).
     pub pairs: usize,
+    /// Listed pairs whose bounding boxes overlap (those the narrow phase ran on).
+    pub live: usize,
     /// Pairs that actually overlap.
     pub touching: usize,
     /// Whether this step reran the broad phase.
@@ -172,21 +176,21 @@ pub struct ContactSystem {
     r_cells: f64,
     grid: CellGrid,
     scratch_pairs: Vec<(u32, u32)>,
-    /// Verlet list: triangle pairs (a < b), sorted, with their stored elastic slip (m).
+    /// Verlet list: triangle pairs (a < b), sorted, with their slip springs.
     pairs: Vec<(u32, u32)>,
-    pair_slip: Vec<f64>,
+    pair_slip: Vec<SlipSpring>,
     old_pairs: Vec<(u32, u32)>,
-    old_slip: Vec<f64>,
-    /// Stored slip of each (edge, platen), edge-major.
-    platen_slip: Vec<f64>,
+    old_slip: Vec<SlipSpring>,
+    /// Slip spring of each (edge, platen), edge-major.
+    platen_slip: Vec<SlipSpring>,
     n_platens: usize,
     /// Per-chunk pair results (reused).
     results: Vec<PairResult>,
     /// Bounding boxes `[x_min, x_max, y_min, y_max]` (m) of the candidates this step, by triangle.
     boxes: Vec<[f64; 4]>,
-    /// The listed pairs whose boxes overlap this step (indices into `pairs`), and their slips.
+    /// The listed pairs whose boxes overlap this step (indices into `pairs`), and their springs.
     live: Vec<u32>,
-    live_slip: Vec<f64>,
+    live_slip: Vec<SlipSpring>,
 }
 
 impl ContactSystem {
@@ -288,7 +292,35 @@ impl ContactSystem {
             self.add_face(t, k);
             self.edges.push((t, k));
             for _ in 0..self.n_platens {
-                self.platen_slip.push(0.0);
+                self.platen_slip.push(SlipSpring::default());
+            }
+        }
+    }
+
+    /// Joint `cohesive` has passed its peak: it no longer holds its two vertices, so triangles of
+    /// their fans that only it connected may touch (the pair across it waits for the break).
+    /// Their fans become candidates and the next `compute` adds the pairs this frees, as for
+    /// [`ContactSystem::activate_broken`]. Calling it again for the same joint does nothing.
+    /// Returns whether some pair may now touch that could not before.
+    pub fn activate_softened(&mut self, mesh: &FdemMesh, cohesive: usize) -> bool {
+        let [ap, aq, _, _] = mesh.coh_nodes[cohesive];
+        let split = self.bonds.loosen_joint(cohesive);
+        for (node, split) in [ap, aq].into_iter().zip(split) {
+            if split {
+                self.add_fan(node as usize);
+            }
+        }
+        split.contains(&true)
+    }
+
+    /// Every triangle of `node`'s vertex fan becomes a candidate, and its pairs are brought up to
+    /// date in the next `compute`.
+    fn add_fan(&mut self, node: usize) {
+        for f in self.bonds.fan(node) {
+            self.dirty.push(f);
+            if self.cand_index[f as usize] == u32::MAX {
+                self.cand_index[f as usize] = self.candidates.len() as u32;
+                self.candidates.push(f);
             }
         }
     }
@@ -397,9 +429,10 @@ impl ContactSystem {
                 self.live.push(k as u32);
                 self.live_slip.push(self.pair_slip[k]);
             } else {
-                self.pair_slip[k] = 0.0;
+                step.friction_dissipated_j += self.pair_slip[k].release();
             }
         }
+        step.live = self.live.len();
         // Live pairs are evaluated in parallel chunks into a reused buffer, then scattered
         // serially in pair order: the result does not depend on the thread count.
         if self.results.len() < CHUNK {
@@ -413,7 +446,7 @@ impl ContactSystem {
             let slips = &mut self.live_slip[start..end];
             let pairs = &self.pairs;
             let state = &nodes;
-            let work = |((r, &k), slip): ((&mut PairResult, &u32), &mut f64)| {
+            let work = |((r, &k), slip): ((&mut PairResult, &u32), &mut SlipSpring)| {
                 let (a, b) = pairs[k as usize];
                 *r = pair_step(&p, state, a as usize, b as usize, dt, slip);
             };
@@ -434,12 +467,12 @@ impl ContactSystem {
             }
             for ((r, &k), &slip) in results.iter().zip(live).zip(slips.iter()) {
                 self.pair_slip[k as usize] = slip;
+                step.friction_dissipated_j += r.dissipated_j;
                 if !r.touching {
                     continue;
                 }
                 step.touching += 1;
                 step.contact_energy_j += r.energy_j;
-                step.friction_dissipated_j += r.dissipated_j;
                 let (a, b) = self.pairs[k as usize];
                 let (a, b) = (a as usize, b as usize);
                 for i in 0..3 {
@@ -473,14 +506,15 @@ struct PairResult {
 }
 
 /// Normal potential contact plus Coulomb friction of triangles `a` < `b`, updating the pair's
-/// stored elastic slip `slip` (m). Called only for pairs whose bounding boxes overlap.
+/// slip spring (a pair that stops touching releases it: `dissipated_j` then holds what it
+/// stored). Called only for pairs whose bounding boxes overlap.
 fn pair_step(
     p: &ContactParams,
     nodes: &NodalState<'_>,
     a: usize,
     b: usize,
     dt: f64,
-    slip: &mut f64,
+    slip: &mut SlipSpring,
 ) -> PairResult {
     let (x, y, vx, vy) = (nodes.x, nodes.y, nodes.vx, nodes.vy);
     let mut out = PairResult::default();
@@ -488,7 +522,7 @@ fn pair_step(
     let tb = ContactSystem::corners(x, y, b);
     let c = narrow::triangle_pair(&ta, &tb, p.penalty_pa);
     if !c.touching {
-        *slip = 0.0;
+        out.dissipated_j = slip.release();
         return out;
     }
     out.touching = true;
@@ -504,7 +538,7 @@ fn pair_step(
     }
     let f_n = (fnb[0] * fnb[0] + fnb[1] * fnb[1]).sqrt();
     if !(f_n > 0.0 && c.weight > 0.0) {
-        *slip = 0.0;
+        out.dissipated_j = slip.release();
         return out;
     }
     let n = [fnb[0] / f_n, fnb[1] / f_n];
@@ -518,7 +552,7 @@ fn pair_step(
         dv += lb[i] * (vx[nb] * t[0] + vy[nb] * t[1]) - la[i] * (vx[na] * t[0] + vy[na] * t[1]);
     }
     let k_t = p.tangential_ratio * c.stiffness;
-    let r = friction::return_map(slip, dv * dt, k_t, p.friction, f_n);
+    let r = slip.step(t, dv * dt, k_t, p.friction, f_n);
     out.dissipated_j = r.dissipated_j;
     out.energy_j += r.stored_j;
     for i in 0..3 {

@@ -298,16 +298,18 @@ pub fn triangle_pair(a: &Tri, b: &Tri, p_n: f64) -> PairContact {
     if a2a <= 0.0 || a2b <= 0.0 {
         return out;
     }
-    let ga = area_coordinate_gradients(a, a2a);
-    let gb = area_coordinate_gradients(b, a2b);
     let a_in_b = a.map(|p| area_coordinates(b, a2b, p));
     let b_in_a = b.map(|p| area_coordinates(a, a2a, p));
-    // Separating axis: all corners of one triangle outside the same edge of the other.
+    // Separating axis: all corners of one triangle outside the same edge of the other. Most
+    // pairs the boxes pass end here (fan triangles around a vertex always have overlapping
+    // boxes), so the gradients wait until the pair is known to overlap.
     for i in 0..3 {
         if a_in_b.iter().all(|l| l[i] < 0.0) || b_in_a.iter().all(|l| l[i] < 0.0) {
             return out;
         }
     }
+    let ga = area_coordinate_gradients(a, a2a);
+    let gb = area_coordinate_gradients(b, a2b);
     let (mut fa, mut fb) = ([[0.0; 2]; 3], [[0.0; 2]; 3]);
     let ab = directed_edges(a, b, &a_in_b, &gb, p_n, &mut fa, &mut fb, &mut out);
     let ba = directed_edges(b, a, &b_in_a, &ga, p_n, &mut fb, &mut fa, &mut out);

@@ -9,7 +9,8 @@
 //! f_a = p_n n ∫ δ (1−ξ) dξ, f_b = p_n n ∫ δ ξ dξ are the exact gradient of E (Simpson's rule on
 //! the penetrating part is exact).
 
-use super::{ContactStep, ContactSystem, NodalState, friction};
+use super::friction::SlipSpring;
+use super::{ContactStep, ContactSystem, NodalState};
 
 /// A rigid flat platen (no mesh): docs/physics.md §5 "platens are rigid bodies with prescribed
 /// velocity"; their reaction force is the measured load (§8).
@@ -97,7 +98,8 @@ impl ContactSystem {
         if np != self.n_platens {
             self.n_platens = np;
             self.platen_slip.clear();
-            self.platen_slip.resize(self.edges.len() * np, 0.0);
+            self.platen_slip
+                .resize(self.edges.len() * np, SlipSpring::default());
         }
         let p = self.params;
         for (ip, pl) in platens.iter_mut().enumerate() {
@@ -110,7 +112,7 @@ impl ContactSystem {
                 let gap = |i: usize| (x[i] - pl.point[0]) * n[0] + (y[i] - pl.point[1]) * n[1];
                 let slip = &mut self.platen_slip[ie * np + ip];
                 let Some(pen) = edge_penetration(gap(a), gap(b)) else {
-                    *slip = 0.0;
+                    step.friction_dissipated_j += slip.release();
                     continue;
                 };
                 let f_n = p.penalty_pa * (pen.ia + pen.ib);
@@ -118,7 +120,7 @@ impl ContactSystem {
                 let ve = [wa * vx[a] + wb * vx[b], wa * vy[a] + wb * vy[b]];
                 let dv = (ve[0] - pl.velocity[0]) * t[0] + (ve[1] - pl.velocity[1]) * t[1];
                 let k_t = p.tangential_ratio * p.penalty_pa * pen.fraction;
-                let r = friction::return_map(slip, dv * dt, k_t, pl.friction, f_n);
+                let r = slip.step(t, dv * dt, k_t, pl.friction, f_n);
                 step.friction_dissipated_j += r.dissipated_j;
                 step.contact_energy_j += p.penalty_pa * pen.half_sq + r.stored_j;
                 let fa = [

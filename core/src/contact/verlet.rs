@@ -6,6 +6,7 @@ use crate::topology::FdemMesh;
 
 use super::ContactSystem;
 use super::broad::{self, Circles};
+use super::friction::SlipSpring;
 
 impl ContactSystem {
     /// Appends the bounding circles of triangles `tris` at positions `x`, `y` to `c`.
@@ -140,8 +141,8 @@ impl ContactSystem {
     }
 
     /// Replaces the list by the sorted `scratch_pairs` (`keep`: false) or by the union of both
-    /// (`keep`: true), carrying over the stored slip of pairs already listed (new pairs start
-    /// at 0).
+    /// (`keep`: true), carrying over the slip springs of pairs already listed (new pairs start
+    /// unloaded).
     pub(super) fn merge_pairs(&mut self, keep: bool) {
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
         std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
@@ -161,7 +162,7 @@ impl ContactSystem {
                 i += 1;
             } else {
                 self.pairs.push(new[j]);
-                self.pair_slip.push(0.0);
+                self.pair_slip.push(SlipSpring::default());
                 j += 1;
             }
         }

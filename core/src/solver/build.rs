@@ -162,6 +162,7 @@ impl Solver {
             coh_status: vec![cohesive::ELASTIC; nc],
             coh_soft: SofteningPool::default(),
             coh_arrivals: vec![Vec::new(); nc.div_ceil(COH_CHUNK)],
+            coh_loosened: vec![Vec::new(); nc.div_ceil(COH_CHUNK)],
             coh_force: vec![[0.0; 8]; nc + 1],
             node_coh,
             step: 0,
@@ -228,6 +229,11 @@ impl Solver {
     /// Contact forces are per metre of thickness: use it with `thickness_m` = 1.
     pub fn enable_contact(&mut self, params: ContactParams) {
         let mut system = ContactSystem::new(&self.mesh, params);
+        for (&c, st) in self.coh_soft.joint.iter().zip(&self.coh_soft.state) {
+            if st.dmax.iter().any(|&d| d >= cohesive::LOOSE_DAMAGE) {
+                system.activate_softened(&self.mesh, c as usize);
+            }
+        }
         for b in &self.broken {
             system.activate_broken(&self.mesh, b.cohesive as usize);
         }

@@ -16,7 +16,8 @@
 //! ψ = z(D)·[f_t o_p Γ(o/o_p) + f_s s_p Γ(|s|/s_p)] (plus ½k o² in compression), Γ' = g, so the
 //! dissipation of a softening point is its work minus Δψ, accumulated step by step (trapezoid).
 //! A joint that breaks releases the elastic energy it still stores (½·(2/3)·f_t·o_p per unit
-//! length at most, ≪ G for a stiff penalty) into the fracture term.
+//! length at most, ≪ G for a stiff penalty) into the fracture term; with contact on, the
+//! compression ½k o² of its closed points is handed to contact instead (docs/physics.md §4.9).
 
 use crate::topology::BoundaryKind;
 
@@ -404,6 +405,17 @@ fn joint_forces(
 /// Joints per block of the cohesive kernel (see [`cohesive_chunk`]).
 const JOINT_BLOCK: usize = 16;
 
+/// Damage at which a softening joint stops holding its two vertices for contact (the fan
+/// triangles only it connected may then touch; docs/physics.md §5.1). A joint is elastic up to
+/// its peak, where its end copies have moved apart by nanometres (o_p = 2f_t/k); at D = 0.1 they
+/// have moved by a tenth of the softening length (about 0.5 µm in the granite scenes), so contact
+/// meets the overlap that sliding drives into the neighbouring fan triangles while it is still
+/// small: the overlap's contact energy grows with its cube. Waiting for the break (D = 1) let
+/// overlaps of 20–40 µm build unresisted and then kick the pieces apart (issue 15); holding on
+/// until D = 0.3 still did in a Brazilian disc, and loosening at the peak itself (D = 0) costs
+/// ten times the contact pairs for the same books.
+pub(crate) const LOOSE_DAMAGE: f64 = 0.1;
+
 /// Simpson weights of P, M, Q as fractions of h.
 const WEIGHTS: [f64; 3] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
 
@@ -423,7 +435,9 @@ pub(crate) struct CohesiveSums {
 /// The cohesive kernel over one chunk of elements, the first of which is joint `first`: nodal
 /// forces `[AP, AQ, BP, BQ] × (x, y)` (N) into `force`, damage and status updated in place, the
 /// histories of softening joints in `soft`, those of joints that passed their peak this step
-/// pushed to `arrivals` in joint order.
+/// pushed to `arrivals` in joint order. `contact_takes_compression`: contact is on, so a joint
+/// that breaks while closed hands the compression energy of its closed points to contact (which
+/// stores the same overlap, §4.9) instead of releasing it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cohesive_chunk(
     consts: &[CohesiveConst],
@@ -432,11 +446,13 @@ pub(crate) fn cohesive_chunk(
     first: usize,
     soft: PoolChunk<'_>,
     arrivals: &mut Vec<(u32, SofteningState)>,
+    loosened: &mut Vec<u32>,
     force: &mut [[f64; 8]],
     x: &[f64],
     y: &[f64],
     fracture: bool,
     want_energy: bool,
+    contact_takes_compression: bool,
 ) -> CohesiveSums {
     let mut sums = CohesiveSums::default();
     // Next history in `soft` (joints and histories advance together).
@@ -524,6 +540,7 @@ pub(crate) fn cohesive_chunk(
                 }
             }
             if status[i] == SOFTENING {
+                let held = st.dmax.iter().all(|&d| d < LOOSE_DAMAGE);
                 let mut dissipated = 0.0;
                 let mut broken_points = 0;
                 let mut ratio = 0.0;
@@ -554,13 +571,29 @@ pub(crate) fn cohesive_chunk(
                     }
                 }
                 sums.dissipated += kc.ht * dissipated;
+                if held && st.dmax.iter().any(|&d| d >= LOOSE_DAMAGE) {
+                    loosened.push((first + i) as u32);
+                }
                 if broken_points >= 2 {
-                    // Whatever elastic energy the joint still holds is released with it.
-                    let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
-                    sums.dissipated += kc.ht * stored;
-                    let stored_n: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi_n).sum();
+                    // The elastic energy the joint still holds is released with it, except
+                    // the compression of closed points when contact takes that overlap over:
+                    // contact then stores it (releasing it too would count it twice).
+                    let kept = |j: usize| contact_takes_compression && o[j] < 0.0;
+                    let stored_n: f64 = (0..3)
+                        .map(|j| {
+                            if kept(j) {
+                                0.0
+                            } else {
+                                WEIGHTS[j] * pts[j].psi_n
+                            }
+                        })
+                        .sum();
+                    let stored_s: f64 = (0..3)
+                        .map(|j| WEIGHTS[j] * (pts[j].psi - pts[j].psi_n))
+                        .sum();
+                    sums.dissipated += kc.ht * (stored_n + stored_s);
                     st.work[0] += stored_n;
-                    st.work[1] += stored - stored_n;
+                    st.work[1] += stored_s;
                     st.mode_ii_ratio = ratio / broken_points as f64;
                     status[i] = JUST_BROKEN;
                     sums.newly_broken += 1;
@@ -712,10 +745,12 @@ mod tests {
                     state: &mut pool.state,
                 },
                 &mut arrivals,
+                &mut Vec::new(),
                 &mut force,
                 &x,
                 &y,
                 true,
+                false,
                 false,
             );
             dissipated += sums.dissipated;

@@ -16,6 +16,7 @@ impl Solver {
     pub(super) fn cohesive_stage(&mut self, want_energy: bool) -> CohesiveSums {
         let (x, y, laws) = (&self.x, &self.y, &self.laws);
         let fracture = self.params.fracture;
+        let contact_takes_compression = self.params.contact && self.contact.is_some();
         // Each chunk's share of the softening pool (the pool is in joint order).
         let mut pool = Vec::with_capacity(self.coh_arrivals.len());
         let (mut joints, mut states) = (&self.coh_soft.joint[..], &mut self.coh_soft.state[..]);
@@ -34,10 +35,12 @@ impl Solver {
             .zip(self.coh_status.par_chunks_mut(COH_CHUNK))
             .zip(pool)
             .zip(self.coh_arrivals.par_iter_mut())
+            .zip(self.coh_loosened.par_iter_mut())
             .zip(self.coh_force[..self.coh.len()].par_chunks_mut(COH_CHUNK))
             .enumerate()
-            .map(|(chunk, ((((k, st), so), arr), f))| {
+            .map(|(chunk, (((((k, st), so), arr), loose), f))| {
                 arr.clear();
+                loose.clear();
                 let first = chunk * COH_CHUNK;
                 cohesive::cohesive_chunk(
                     k,
@@ -46,11 +49,13 @@ impl Solver {
                     first,
                     so,
                     arr,
+                    loose,
                     f,
                     x,
                     y,
                     fracture,
                     want_energy,
+                    contact_takes_compression,
                 )
             })
             .collect_into_vec(&mut self.scratch_coh);

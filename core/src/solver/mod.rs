@@ -201,6 +201,8 @@ pub struct Solver {
     coh_soft: SofteningPool,
     /// Per cohesive chunk: the joints that passed their peak this step (reused).
     coh_arrivals: Vec<Vec<(u32, SofteningState)>>,
+    /// Per chunk: the joints whose damage reached [`cohesive::LOOSE_DAMAGE`] this step.
+    coh_loosened: Vec<Vec<u32>>,
     /// Joint nodal forces, one row per joint and a zero row after them.
     coh_force: Vec<[f64; 8]>,
     /// The two joint forces on each node: their x components' indices in the flattened
@@ -321,6 +323,7 @@ impl Solver {
             integrate: sums,
         } = sums;
         let half_dt = 0.5 * self.time_step.dt_s;
+        self.record_softening();
         if joints.newly_broken > 0 {
             self.record_breaks();
         }
@@ -460,6 +463,20 @@ impl Solver {
         );
         self.loads = loads;
         work
+    }
+
+    /// Joints whose damage reached [`cohesive::LOOSE_DAMAGE`] this step no longer hold their
+    /// vertices: contact takes over between the fan triangles only they connected
+    /// (docs/physics.md §5.1).
+    fn record_softening(&mut self) {
+        let Some(system) = &mut self.contact else {
+            return;
+        };
+        let mut any = false;
+        for &c in self.coh_loosened.iter().flatten() {
+            any |= system.activate_softened(&self.mesh, c as usize);
+        }
+        self.contact_active |= any;
     }
 
     /// Record the joints that broke this step (in element order) and hand them to contact.

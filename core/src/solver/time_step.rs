@@ -235,9 +235,11 @@ impl Solver {
             0,
             no_history,
             &mut Vec::new(),
+            &mut Vec::new(),
             &mut force,
             x,
             y,
+            false,
             false,
             false,
         );

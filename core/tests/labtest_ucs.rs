@@ -83,6 +83,30 @@ fn ucs_granite_small_runs_to_the_post_peak_drop_and_agrees_with_its_curve() {
     );
 }
 
+/// Issue 16: the tiny UCS scene fails inside its loading ramp (platens at 1 m/s, mass scaled by
+/// 1000), and its post-peak drop must end the run there instead of `max_axial_strain` at 2 %.
+#[test]
+fn issue_16_tiny_ucs_stops_at_the_drop_inside_the_loading_ramp() {
+    let v: serde_json::Value =
+        serde_json::from_str(include_str!("../../scenes/tiny-ucs.json")).unwrap();
+    let scene = Scene::from_value(&v).unwrap();
+    let ramp_s = grainfrac_core::labtest::setup::RAMP_TRANSITS * 8e-3
+        / grainfrac_core::labtest::setup::transit_p_wave_m_s(&scene);
+    let r = run(&v);
+    let s = &r.summary;
+    eprintln!(
+        "tiny-ucs: peak {} MPa, {} steps, {}, ramp {ramp_s:.3e} s",
+        s.peak_stress_mpa, s.steps, s.stopped_because
+    );
+    assert_eq!(s.stopped_because, "post_peak_drop");
+    let last = r.curve.points.last().unwrap();
+    assert!(last.time_s < ramp_s, "the failure is inside the ramp");
+    assert!(last.axial_stress_mpa < 0.7 * s.peak_stress_mpa);
+    // Before the fix the run went on to ε = 0.02 (6 672 steps).
+    assert!(last.axial_strain < 0.5 * 0.02, "{}", last.axial_strain);
+    assert_summary_matches_curve(&r, 0.0);
+}
+
 #[test]
 fn elastic_single_phase_stiff_penalty_returns_input_e_and_nu() {
     // docs/physics.md §8: a single-phase elastic column with penalty_factor ≥ 1000 returns the

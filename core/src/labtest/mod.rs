@@ -9,9 +9,10 @@
 //!
 //! Stop rules ([`stop`]), checked after every sample (interval-averaged, so single-step noise
 //! cannot fire them):
-//! - `post_peak_drop`: fracture is on, at least one joint has broken, axial loading is past its
-//!   ramp, and the stress (deviator for biaxial) has fallen below `stop_after_peak_fraction` of the
-//!   running peak;
+//! - `post_peak_drop`: fracture is on, at least one joint has broken, and the stress (deviator for
+//!   biaxial) has fallen below `stop_after_peak_fraction` of the running peak; during the axial
+//!   loading ramp only when the drop is a failure: joints were broken at the peak and more have
+//!   broken since ([`stop::PostPeakDrop`]);
 //! - `max_axial_strain`: the axial strain reached `loading.max_axial_strain`;
 //! - `cancelled`: the caller's flag was set; `max_steps`: the caller's step limit;
 //! - `energy_growth_after_peak`: the solver's instability check fired after the peak (the

@@ -73,6 +73,8 @@ impl Snapshot {
 struct PeakWatch {
     /// Largest stress sampled so far, MPa.
     peak: f64,
+    /// Broken joints at the sample that set `peak`.
+    broken_at_peak: u64,
     past_peak: bool,
 }
 
@@ -80,16 +82,18 @@ impl PeakWatch {
     fn new() -> Self {
         PeakWatch {
             peak: f64::MIN,
+            broken_at_peak: 0,
             past_peak: false,
         }
     }
 
-    /// Take one sample: `stress` in MPa, `cracked` when at least one joint has broken.
-    fn observe(&mut self, stress: f64, cracked: bool) {
+    /// Take one sample: `stress` in MPa, `broken` joints so far.
+    fn observe(&mut self, stress: f64, broken: u64) {
         if stress >= self.peak {
             self.peak = stress;
+            self.broken_at_peak = broken;
             self.past_peak = false;
-        } else if cracked && stress < 0.98 * self.peak {
+        } else if broken > 0 && stress < 0.98 * self.peak {
             self.past_peak = true;
         }
     }
@@ -223,13 +227,14 @@ impl<'a> Sampler<'a> {
         }
 
         let stress = point.axial_stress_mpa - self.stress_offset_mpa;
-        self.watch.observe(stress, counts.total > 0);
+        self.watch.observe(stress, counts.total);
         let peak = self.watch.peak;
         let sample = Sample {
             axial_strain: axial,
             stress_mpa: stress,
             peak_stress_mpa: peak,
             broken: counts.total,
+            broken_at_peak: self.watch.broken_at_peak,
         };
         let drop_fraction = if peak > 0.0 && counts.total > 0 {
             ((peak - stress) / (peak * (1.0 - self.stop_after_peak_fraction)).max(1e-300))
@@ -297,7 +302,7 @@ mod peak_watch_tests {
     fn run(samples: &[(f64, bool)]) -> PeakWatch {
         let mut w = PeakWatch::new();
         for &(s, c) in samples {
-            w.observe(s, c);
+            w.observe(s, u64::from(c));
         }
         w
     }

@@ -1,9 +1,10 @@
 //! The stop rules of a lab test, each a small hook that the [`super::Sampler`] asks after every
 //! curve sample (interval-averaged, so single-step noise cannot fire them), in order, the first
 //! [`Control::Stop`] winning:
-//! - [`PostPeakDrop`] (`post_peak_drop`): fracture is on, at least one joint has broken, axial
-//!   loading is past its ramp, and the stress (deviator for biaxial) has fallen below
-//!   `stop_after_peak_fraction` of the running peak;
+//! - [`PostPeakDrop`] (`post_peak_drop`): fracture is on, at least one joint has broken, and the
+//!   stress (deviator for biaxial) has fallen below `stop_after_peak_fraction` of the running
+//!   peak; while the axial loading ramp is still running, only a drop that is a failure counts
+//!   (see [`PostPeakDrop`]);
 //! - [`MaxAxialStrain`] (`max_axial_strain`): the axial strain reached `loading.max_axial_strain`;
 //! - [`Cancel`] (`cancelled`): the caller's flag was set; [`MaxSteps`] (`max_steps`): the
 //!   caller's step limit;
@@ -27,6 +28,8 @@ pub struct Sample {
     pub peak_stress_mpa: f64,
     /// Broken joints so far.
     pub broken: u64,
+    /// Broken joints at the sample that set the running peak.
+    pub broken_at_peak: u64,
 }
 
 /// A rule that ends a lab test; both methods default to going on.
@@ -44,23 +47,46 @@ pub trait StopRule: Send {
     }
 }
 
-/// `post_peak_drop`: the stress fell below a fraction of the running peak after loading.
+/// `post_peak_drop`: the stress fell below a fraction of the running peak, and the fall is a
+/// failure of the specimen rather than a transient of its loading.
+///
+/// After the axial loading ramp (the loading is steady) any drop below
+/// `fraction` · peak with a joint broken counts. During the ramp the specimen may still ring
+/// from its start-up, and small, fast scenes fail inside the ramp (docs/physics.md §8.6); there a
+/// drop counts only when it is a loss of strength by cracking:
+/// - the peak it falls from was reached with joints already broken (a cracking specimen: crack
+///   initiation precedes the peak of a rock specimen, §8.3), not by an intact specimen whose
+///   start-up transient happens to overshoot; and
+/// - more joints have broken since that peak (the specimen lost strength by cracking; elastic
+///   ringing breaks nothing, and it cannot lower the interval-averaged stress by 30 % of a peak
+///   without breaking joints).
+///
+/// The rule only decides where a run ends: up to the stop the run is the same step for step, so
+/// the curve, the peak and the pre-peak measurements are the same bits as with a later stop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PostPeakDrop {
     /// Whether joints can break at all (`numerics.fracture`).
     pub fracture: bool,
-    /// The end of the axial loading ramp, s: no drop counts before it.
+    /// The end of the axial loading ramp, s: before it, only a failure drop counts.
     pub loaded_after_s: f64,
     /// `loading.stop_after_peak_fraction`, –.
     pub fraction: f64,
 }
 
+impl PostPeakDrop {
+    /// Whether sample `s`, taken at time `time_s` (s), ends the run.
+    pub fn fires(&self, s: &Sample, time_s: f64) -> bool {
+        let (stress, peak) = (s.stress_mpa, s.peak_stress_mpa);
+        let dropped = self.fracture && s.broken > 0 && peak > 0.0 && stress < self.fraction * peak;
+        let loaded = time_s > self.loaded_after_s;
+        let failing = s.broken_at_peak > 0 && s.broken > s.broken_at_peak;
+        dropped && (loaded || failing)
+    }
+}
+
 impl StopRule for PostPeakDrop {
     fn after_sample(&mut self, s: &Sample, solver: &Solver) -> Control {
-        let (stress, peak) = (s.stress_mpa, s.peak_stress_mpa);
-        let loaded = solver.time_s() > self.loaded_after_s;
-        let drop_limit = self.fraction * peak;
-        if self.fracture && s.broken > 0 && loaded && peak > 0.0 && stress < drop_limit {
+        if self.fires(s, solver.time_s()) {
             Control::Stop(StopReason::PostPeakDrop)
         } else {
             Control::Continue
@@ -123,5 +149,54 @@ impl StopRule for EnergyGrowthAfterPeak {
         } else {
             Control::Continue
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RULE: PostPeakDrop = PostPeakDrop {
+        fracture: true,
+        loaded_after_s: 1.0,
+        fraction: 0.7,
+    };
+
+    fn sample(stress: f64, peak: f64, broken: u64, broken_at_peak: u64) -> Sample {
+        Sample {
+            axial_strain: 0.0,
+            stress_mpa: stress,
+            peak_stress_mpa: peak,
+            broken,
+            broken_at_peak,
+        }
+    }
+
+    #[test]
+    fn a_failure_inside_the_ramp_stops_the_run() {
+        // Cracking before the peak (3 joints), more since (13): the specimen has failed.
+        assert!(RULE.fires(&sample(134.0, 192.0, 13, 3), 0.5));
+    }
+
+    #[test]
+    fn a_start_up_transient_inside_the_ramp_does_not() {
+        // An intact specimen's overshoot, then a corner joint breaking on the way down.
+        assert!(!RULE.fires(&sample(1.0, 2.0, 1, 0), 0.5));
+        // A drop with no joint broken since the peak: ringing or sliding, not cracking.
+        assert!(!RULE.fires(&sample(1.0, 2.0, 4, 4), 0.5));
+        // Above the fraction: not a drop.
+        assert!(!RULE.fires(&sample(150.0, 192.0, 13, 3), 0.5));
+    }
+
+    #[test]
+    fn after_the_ramp_any_drop_with_joints_broken_counts() {
+        assert!(RULE.fires(&sample(1.0, 2.0, 1, 0), 1.5));
+        assert!(RULE.fires(&sample(1.0, 2.0, 4, 4), 1.5));
+        assert!(!RULE.fires(&sample(1.0, 2.0, 0, 0), 1.5), "no joint broken");
+        let off = PostPeakDrop {
+            fracture: false,
+            ..RULE
+        };
+        assert!(!off.fires(&sample(1.0, 2.0, 4, 1), 1.5), "fracture off");
     }
 }

@@ -290,6 +290,11 @@ pub struct Loading {
     /// Stop at this axial strain whatever happens (default 0.02).
     #[serde(default = "default_max_strain")]
     pub max_axial_strain: f64,
+    /// How the axial platen speed follows the specimen (default `{"kind": "constant"}`:
+    /// `platen_velocity_m_s` throughout). The default is not echoed, so the summaries of scenes
+    /// without the field keep their bytes.
+    #[serde(default, skip_serializing_if = "LoadingControl::is_constant")]
+    pub control: LoadingControl,
 }
 
 impl Default for Loading {
@@ -299,7 +304,50 @@ impl Default for Loading {
             confinement_mpa: 0.0,
             stop_after_peak_fraction: default_stop_fraction(),
             max_axial_strain: default_max_strain(),
+            control: LoadingControl::Constant {},
         }
+    }
+}
+
+/// Axial loading control (docs/physics.md §6.6): what sets the platen speed after the start-up
+/// ramp.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LoadingControl {
+    /// `loading.platen_velocity_m_s` throughout (after the cosine start). A struct variant, so
+    /// that serde rejects stray fields beside `"kind": "constant"` (it ignores them on a unit
+    /// variant).
+    Constant {},
+    /// A servo on the specimen's damage: `max_speedup` × the nominal speed while no joint
+    /// dissipates, slowing smoothly (within `settle_transits`) to the nominal speed as the
+    /// fraction of the input power that cracking dissipates grows to
+    /// `dissipation_power_fraction`; it never speeds up again.
+    Adaptive {
+        /// Speed while the specimen is elastic, as a multiple of `platen_velocity_m_s`, in
+        /// [1, 100] (default 4).
+        #[serde(default = "default_max_speedup")]
+        max_speedup: f64,
+        /// Fraction of the external power dissipated by fracture at which the speed is back at
+        /// nominal, in (0, 1] (default 0.0002).
+        #[serde(default = "default_dissipation_power_fraction")]
+        dissipation_power_fraction: f64,
+        /// Time in which a change of speed is 90 % done, in P-wave transits across the loading
+        /// length, in [1, 100] (default 3).
+        #[serde(default = "default_settle_transits")]
+        settle_transits: f64,
+    },
+}
+
+impl Default for LoadingControl {
+    fn default() -> Self {
+        LoadingControl::Constant {}
+    }
+}
+
+impl LoadingControl {
+    /// Whether this is the default, constant speed.
+    pub fn is_constant(&self) -> bool {
+        *self == LoadingControl::Constant {}
     }
 }
 
@@ -388,6 +436,15 @@ fn default_stop_fraction() -> f64 {
 }
 fn default_max_strain() -> f64 {
     0.02
+}
+fn default_max_speedup() -> f64 {
+    4.0
+}
+fn default_dissipation_power_fraction() -> f64 {
+    2e-4
+}
+fn default_settle_transits() -> f64 {
+    3.0
 }
 fn default_penalty() -> f64 {
     20.0
@@ -519,6 +576,30 @@ impl Scene {
         )?;
         positive("loading.max_axial_strain", l.max_axial_strain)?;
         in_range("loading.max_axial_strain", l.max_axial_strain, 0.0, 0.5)?;
+        if let LoadingControl::Adaptive {
+            max_speedup,
+            dissipation_power_fraction,
+            settle_transits,
+        } = l.control
+        {
+            in_range(
+                "loading.control.settle_transits",
+                settle_transits,
+                1.0,
+                100.0,
+            )?;
+            in_range("loading.control.max_speedup", max_speedup, 1.0, 100.0)?;
+            positive(
+                "loading.control.dissipation_power_fraction",
+                dissipation_power_fraction,
+            )?;
+            in_range(
+                "loading.control.dissipation_power_fraction",
+                dissipation_power_fraction,
+                0.0,
+                1.0,
+            )?;
+        }
 
         let n = &self.numerics;
         positive("numerics.penalty_factor", n.penalty_factor)?;
@@ -689,5 +770,56 @@ mod tests {
         assert_eq!(e.field, "phases[2].poisson_ratio");
         let e = with(|v| v["test"]["kind"] = "shear".into());
         assert_eq!(e.field, "test.kind");
+    }
+
+    #[test]
+    fn loading_control_defaults_to_constant_and_is_not_echoed() {
+        let s = Scene::from_json_str(GRANITE).unwrap();
+        assert_eq!(s.loading.control, LoadingControl::Constant {});
+        assert!(s.to_value()["loading"].get("control").is_none());
+        let mut v: serde_json::Value = serde_json::from_str(GRANITE).unwrap();
+        v["loading"]["control"] = serde_json::json!({"kind": "adaptive"});
+        let s = Scene::from_value(&v).unwrap();
+        assert_eq!(
+            s.loading.control,
+            LoadingControl::Adaptive {
+                max_speedup: 4.0,
+                dissipation_power_fraction: 2e-4,
+                settle_transits: 3.0,
+            }
+        );
+        // An adaptive control is echoed with its defaults filled in.
+        assert_eq!(s.to_value()["loading"]["control"]["max_speedup"], 4.0);
+        assert_eq!(Scene::from_value(&s.to_value()).unwrap(), s);
+    }
+
+    #[test]
+    fn bad_loading_control_names_its_field() {
+        let e = with(|v| v["loading"]["control"] = serde_json::json!({"kind": "servo"}));
+        assert_eq!(e.field, "loading.control.kind");
+        assert!(e.message.contains("adaptive"), "{e}");
+        let e = with(|v| {
+            v["loading"]["control"] = serde_json::json!({"kind": "adaptive", "max_speedup": 0.5})
+        });
+        assert_eq!(e.field, "loading.control.max_speedup");
+        let e = with(|v| {
+            v["loading"]["control"] =
+                serde_json::json!({"kind": "adaptive", "dissipation_power_fraction": 0.0})
+        });
+        assert_eq!(e.field, "loading.control.dissipation_power_fraction");
+        let e = with(|v| {
+            v["loading"]["control"] =
+                serde_json::json!({"kind": "adaptive", "settle_transits": 0.1})
+        });
+        assert_eq!(e.field, "loading.control.settle_transits");
+        let e = with(|v| {
+            v["loading"]["control"] = serde_json::json!({"kind": "constant", "max_speedup": 2})
+        });
+        assert!(e.field.starts_with("loading.control"), "{e}");
+        assert!(e.message.contains("max_speedup"), "{e}");
+        // Spelled out, the default is accepted.
+        let mut v: serde_json::Value = serde_json::from_str(GRANITE).unwrap();
+        v["loading"]["control"] = serde_json::json!({"kind": "constant"});
+        assert!(Scene::from_value(&v).unwrap().loading.control.is_constant());
     }
 }

@@ -18,12 +18,12 @@
 //! Every speed starts with a cosine ramp over [`RAMP_TRANSITS`] transits of the mean P wave
 //! across the loading length.
 
-use crate::scene::{Scene, Specimen, TestKind};
+use crate::scene::{LoadingControl, Scene, Specimen, TestKind};
 use crate::solver::setups::{boundary_edges_where, nodes_where};
 use crate::solver::{Axis, FollowerPressure, Hook, Loads, Platen, Solver, VelocityBc};
 use crate::topology::FdemMesh;
 
-use super::platens::{PlatenDrive, SpeedProgramme};
+use super::platens::{DamageServo, PlatenDrive, SpeedProgramme};
 
 /// Length of the loading ramp, in P-wave transits across the specimen (docs/physics.md §6: ≳ 10).
 pub const RAMP_TRANSITS: f64 = 10.0;
@@ -38,18 +38,23 @@ pub const PLATEN_FRICTION: f64 = 0.1;
 /// otherwise compare against while the cosine ramp is still in its first microseconds.
 pub const SEATING_OVERLAP_FRACTION: f64 = 1e-6;
 
-/// Sets a pair of opposite velocity constraints from a [`SpeedProgramme`] every step.
+/// Sets a pair of opposite velocity constraints from a [`SpeedProgramme`] every step, scaled
+/// by the adaptive loading control when there is one.
 #[derive(Debug, Clone)]
 struct GripDrive {
     /// (BC index, direction ±1) of each grip.
     grips: Vec<(usize, f64)>,
     programme: SpeedProgramme,
+    servo: Option<DamageServo>,
 }
 
 impl Hook for GripDrive {
     fn apply_loads(&mut self, solver: &Solver, loads: &mut Loads) {
         // The velocity of the coming interval [t, t + Δt].
-        let v = self.programme.at(solver.time_s() + 0.5 * solver.dt_s());
+        let mut v = self.programme.at(solver.time_s() + 0.5 * solver.dt_s());
+        if let Some(servo) = self.servo.as_mut() {
+            v *= servo.step(solver);
+        }
         for &(bc, dir) in &self.grips {
             loads.bcs[bc].velocity_m_s = dir * v;
         }
@@ -151,6 +156,20 @@ impl Frame {
             start_s: axial_start_s,
             ramp_s,
         };
+        // The adaptive control (docs/physics.md §6.6) settles a change of speed within
+        // `settle_transits` P-wave transits.
+        let servo = match scene.loading.control {
+            LoadingControl::Constant {} => None,
+            LoadingControl::Adaptive {
+                max_speedup,
+                dissipation_power_fraction,
+                settle_transits,
+            } => Some(DamageServo::new(
+                max_speedup,
+                dissipation_power_fraction,
+                ramp_s * settle_transits / RAMP_TRANSITS,
+            )),
+        };
         let thickness_m = solver.params().thickness_m;
 
         match scene.specimen {
@@ -174,6 +193,7 @@ impl Frame {
                 solver.add_hook(GripDrive {
                     grips: vec![(top_bc, -sign), (bottom_bc, sign)],
                     programme,
+                    servo,
                 });
                 if confinement_pa > 0.0 {
                     let edges = boundary_edges_where(mesh, |x, _| x < eps || x > w - eps)
@@ -222,6 +242,7 @@ impl Frame {
                 solver.add_hook(PlatenDrive {
                     platens: vec![top, bottom],
                     programme,
+                    servo,
                 });
                 // Horizontal diameter: the rim nodes within 5 % of R of the x axis.
                 let left = nodes_where(mesh, |x, y| x < -0.9 * r && y.abs() < 0.05 * r);

@@ -57,3 +57,60 @@ fn block_on_platen_reaction_equals_weight() {
     eprintln!("sinking {sink:.4e} m, σℓ/p_n = {exact:.4e} m, error {err:.2e}");
     assert!(err < 0.02, "sinking error {err}");
 }
+
+#[test]
+fn a_loosened_joint_at_the_surface_exposes_its_faces_to_the_platen() {
+    //   platen ↓ (normal −y) at y = 0.2
+    //   ┌───●───┐   ● a top vertex; M owns a copy of it but no top edge: only its joints
+    //   │ ╲ M ╱ │     hold that copy up to the surface
+    //   A copy of ● sunk 10 µm into the platen is pushed back only once a joint at ● has let go
+    //   (issue 15: it sank unresisted while the joint slid, and met the platen at the break).
+    let tri = blocks(&[(0.0, 0.0, 0.4, 0.2, 4, 2)]);
+    let mesh = grainfrac_core::topology::FdemMesh::from_triangulation(&tri);
+    let at = |n: usize| mesh.node_x[n] == 0.2 && mesh.node_y[n] == 0.2;
+    let on_top_edge = |t: usize| {
+        mesh.boundary_edges.iter().any(|&(e, k)| {
+            let (a, b) = (
+                3 * e as usize + k as usize,
+                3 * e as usize + (k as usize + 1) % 3,
+            );
+            e as usize == t && (at(a) || at(b))
+        })
+    };
+    let copy = (0..mesh.n_nodes())
+        .find(|&n| at(n) && !on_top_edge(n / 3))
+        .expect("a triangle touching the top only at the vertex");
+    let joint = (0..mesh.n_cohesive())
+        .find(|&c| {
+            let [ap, aq, bp, bq] = mesh.coh_nodes[c];
+            [ap, aq, bp, bq].contains(&(copy as u32))
+        })
+        .unwrap();
+    let params = ContactParams {
+        penalty_pa: P_N,
+        tangential_ratio: 0.1,
+        friction: 0.0,
+        skin_m: 1e-3,
+    };
+    let mut cs = ContactSystem::new(&mesh, params);
+    let n = mesh.n_nodes();
+    let (x, mut y) = (mesh.node_x.clone(), mesh.node_y.clone());
+    y[copy] += 1e-5;
+    let v = vec![0.0; n];
+    let mut push = |cs: &mut ContactSystem| {
+        let mut platens = [Platen::new([0.0, -1.0], [0.0, 0.2], 0.0)];
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        let nodes = grainfrac_core::contact::NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy);
+        cs.compute(nodes, 1e-7, &mut platens);
+        fy[copy]
+    };
+    assert_eq!(
+        push(&mut cs),
+        0.0,
+        "held by its joints: not a platen edge yet"
+    );
+    cs.activate_softened(&mesh, joint);
+    // Only the tip of the face (a 10⁻⁴ fraction of it) is in: p_n·½δ·(δ/ℓ) = 0.5 N/m.
+    let f = push(&mut cs);
+    assert!(f < -0.4, "the platen pushes the sunk copy back down: {f}");
+}

@@ -1,6 +1,10 @@
 //! `grainfrac-worker soak` through the real binary: a small soak that passes (and so fails on
-//! any energy growth or a balance error above 0.5 % in these tiny specimens on two seeds), one
-//! whose limit no run can meet (every run's files kept, with its first anomaly), and bad input.
+//! any energy growth or a balance error above 0.5 %), one whose limit no run can meet (every
+//! run's files kept, with its first anomaly), and bad input.
+//!
+//! The passing soak runs `scenes/small-ucs-granite.json` (the granite UCS scene at 10 × 20 mm,
+//! contact and friction on) on seeds 6 and 7: before the fixes of issue 15, realizations 1 of
+//! both ended with balance errors of 1.8 and 3.3 %.
 
 use std::path::Path;
 use std::process::Command;
@@ -14,13 +18,20 @@ fn scene() -> &'static Path {
     ))
 }
 
-fn soak(out: &Path, extra: &[&str]) -> (i32, String, String) {
+fn small_granite() -> &'static Path {
+    Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/small-ucs-granite.json"
+    ))
+}
+
+fn soak(scene: &Path, seeds: &str, out: &Path, extra: &[&str]) -> (i32, String, String) {
     let o = Command::new(BIN)
         .arg("soak")
-        .arg(scene())
+        .arg(scene)
         .arg("--out")
         .arg(out)
-        .args(["--seeds", "2..3", "--realizations", "2", "--jobs", "2"])
+        .args(["--seeds", seeds, "--realizations", "2", "--jobs", "2"])
         .args(extra)
         .output()
         .unwrap();
@@ -35,7 +46,7 @@ fn soak(out: &Path, extra: &[&str]) -> (i32, String, String) {
 fn a_small_soak_on_two_seeds_closes_its_energy_books() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("soak");
-    let (code, stdout, stderr) = soak(&out, &[]);
+    let (code, stdout, stderr) = soak(small_granite(), "6..7", &out, &[]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let csv = std::fs::read_to_string(out.join("soak.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -58,16 +69,16 @@ fn a_small_soak_on_two_seeds_closes_its_energy_books() {
             (f[0], f[1])
         })
         .collect();
-    assert_eq!(ids, [("2", "0"), ("2", "1"), ("3", "0"), ("3", "1")]);
+    assert_eq!(ids, [("6", "0"), ("6", "1"), ("7", "0"), ("7", "1")]);
     assert!(stdout.contains("4 of 4 runs passed"), "{stdout}");
-    assert!(!out.join("seed2_r0").exists(), "passing runs keep no files");
+    assert!(!out.join("seed6_r0").exists(), "passing runs keep no files");
 }
 
 #[test]
 fn failing_runs_keep_their_files_and_first_anomaly() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("soak");
-    let (code, _, stderr) = soak(&out, &["--max-balance-error", "1e-9"]);
+    let (code, _, stderr) = soak(scene(), "2..3", &out, &["--max-balance-error", "1e-9"]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("4 of 4 runs failed"), "{stderr}");
     for run in ["seed2_r0", "seed2_r1", "seed3_r0", "seed3_r1"] {

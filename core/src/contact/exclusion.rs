@@ -37,6 +37,8 @@ pub struct Bonds {
     broken: Vec<bool>,
     /// Whether each joint has let go of its vertices (softening or broken).
     loose: Vec<bool>,
+    /// Whether each vertex lies on a free surface (the outline or a broken joint's face).
+    surface: Vec<bool>,
     stack: Vec<u32>,
 }
 
@@ -113,6 +115,7 @@ impl Bonds {
             joint_nodes: mesh.coh_nodes.clone(),
             broken: vec![false; mesh.n_cohesive()],
             loose: vec![false; mesh.n_cohesive()],
+            surface: vec![false; nv as usize],
             stack: Vec::new(),
         }
     }
@@ -125,6 +128,16 @@ impl Bonds {
             self.vertex_start[v + 1] as usize,
         );
         self.vertex_nodes[s..e].iter().map(|&n| n / 3)
+    }
+
+    /// Mark `node`'s vertex as lying on a free surface.
+    pub fn mark_surface(&mut self, node: usize) {
+        self.surface[self.vertex[node] as usize] = true;
+    }
+
+    /// Whether `node`'s vertex lies on a free surface.
+    pub fn on_surface(&self, node: usize) -> bool {
+        self.surface[self.vertex[node] as usize]
     }
 
     /// Whether joint `c` is broken.

@@ -136,6 +136,8 @@ pub struct ContactStep {
     pub friction_dissipated_j: f64,
     /// Energy stored now in the normal and tangential penalty springs, J per m.
     pub contact_energy_j: f64,
+    /// The platens' part of `contact_energy_j`, J per m.
+    pub platen_energy_j: f64,
     /// Narrow-phase pairs tested (the Verlet list's length).
     pub pairs: usize,
     /// Listed pairs whose bounding boxes overlap (those the narrow phase ran on).
@@ -183,6 +185,8 @@ pub struct ContactSystem {
     old_slip: Vec<SlipSpring>,
     /// Slip spring of each (edge, platen), edge-major.
     platen_slip: Vec<SlipSpring>,
+    /// Whether each joint's faces are in `edges` (exposed to the platens).
+    exposed: Vec<bool>,
     n_platens: usize,
     /// Per-chunk pair results (reused).
     results: Vec<PairResult>,
@@ -236,6 +240,7 @@ impl ContactSystem {
             old_pairs: Vec::new(),
             old_slip: Vec::new(),
             platen_slip: Vec::new(),
+            exposed: vec![false; mesh.n_cohesive()],
             n_platens: 0,
             results: Vec::new(),
             boxes: vec![[0.0; 4]; nt],
@@ -248,6 +253,12 @@ impl ContactSystem {
         sys.r_cells = 1.25 * rest.r.iter().copied().fold(0.0, f64::max);
         for &(t, k) in &mesh.boundary_edges {
             sys.add_face(t, k);
+            for node in [
+                3 * t as usize + k as usize,
+                3 * t as usize + (k as usize + 1) % 3,
+            ] {
+                sys.bonds.mark_surface(node);
+            }
         }
         sys
     }
@@ -290,6 +301,22 @@ impl ContactSystem {
         }
         for (t, k) in [(ta, (ap % 3) as u8), (tb, (bq % 3) as u8)] {
             self.add_face(t, k);
+        }
+        self.expose_to_platens(mesh, cohesive);
+    }
+
+    /// Joint `cohesive`'s two faces become platen contact edges (once), and its end vertices
+    /// surface vertices.
+    fn expose_to_platens(&mut self, mesh: &FdemMesh, cohesive: usize) {
+        if std::mem::replace(&mut self.exposed[cohesive], true) {
+            return;
+        }
+        let [ap, aq, _, bq] = mesh.coh_nodes[cohesive];
+        let [ta, tb] = mesh.coh_tris[cohesive];
+        for node in [ap, aq] {
+            self.bonds.mark_surface(node as usize);
+        }
+        for (t, k) in [(ta, (ap % 3) as u8), (tb, (bq % 3) as u8)] {
             self.edges.push((t, k));
             for _ in 0..self.n_platens {
                 self.platen_slip.push(SlipSpring::default());
@@ -302,6 +329,10 @@ impl ContactSystem {
     /// Their fans become candidates and the next `compute` adds the pairs this frees, as for
     /// [`ContactSystem::activate_broken`]. Calling it again for the same joint does nothing.
     /// Returns whether some pair may now touch that could not before.
+    ///
+    /// A loosened joint with an end on the surface also exposes its faces to the platens: the
+    /// copy of a surface vertex that only this joint held to its neighbours would otherwise sink
+    /// into a platen unresisted as the joint slides, and meet it all at once at the break.
     pub fn activate_softened(&mut self, mesh: &FdemMesh, cohesive: usize) -> bool {
         let [ap, aq, _, _] = mesh.coh_nodes[cohesive];
         let split = self.bonds.loosen_joint(cohesive);
@@ -309,6 +340,11 @@ impl ContactSystem {
             if split {
                 self.add_fan(node as usize);
             }
+        }
+        let surface = [ap, aq].iter().any(|&n| self.bonds.on_surface(n as usize));
+        if surface {
+            // Platen contact runs whenever there are platens: no need to wake the pairs.
+            self.expose_to_platens(mesh, cohesive);
         }
         split.contains(&true)
     }

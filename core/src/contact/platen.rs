@@ -123,6 +123,7 @@ impl ContactSystem {
                 let r = slip.step(t, dv * dt, k_t, pl.friction, f_n);
                 step.friction_dissipated_j += r.dissipated_j;
                 step.contact_energy_j += p.penalty_pa * pen.half_sq + r.stored_j;
+                step.platen_energy_j += p.penalty_pa * pen.half_sq + r.stored_j;
                 let fa = [
                     p.penalty_pa * pen.ia * n[0] + r.force * wa * t[0],
                     p.penalty_pa * pen.ia * n[1] + r.force * wa * t[1],

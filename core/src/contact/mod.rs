@@ -464,7 +464,8 @@ impl ContactSystem {
             if boxes_overlap(&self.boxes[a as usize], &self.boxes[b as usize]) {
                 self.live.push(k as u32);
                 self.live_slip.push(self.pair_slip[k]);
-            } else {
+            } else if self.pair_slip[k].stiffness > 0.0 {
+                // Most idle pairs hold no spring: only a loaded one is written.
                 step.friction_dissipated_j += self.pair_slip[k].release();
             }
         }

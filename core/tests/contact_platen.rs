@@ -97,7 +97,7 @@ fn a_loosened_joint_at_the_surface_exposes_its_faces_to_the_platen() {
     let (x, mut y) = (mesh.node_x.clone(), mesh.node_y.clone());
     y[copy] += 1e-5;
     let v = vec![0.0; n];
-    let mut push = |cs: &mut ContactSystem| {
+    let push = |cs: &mut ContactSystem| {
         let mut platens = [Platen::new([0.0, -1.0], [0.0, 0.2], 0.0)];
         let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
         let nodes = grainfrac_core::contact::NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy);

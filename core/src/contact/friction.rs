@@ -84,7 +84,8 @@ impl SlipSpring {
                 stored_j: 0.0,
             };
         }
-        let carried = if k_t >= self.stiffness || self.stiffness <= 0.0 {
+        // (An unloaded spring has stiffness 0 < k_t: nothing to scale.)
+        let carried = if k_t >= self.stiffness {
             along
         } else {
             along * (k_t / self.stiffness)

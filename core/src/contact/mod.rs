@@ -253,18 +253,12 @@ impl ContactSystem {
         sys.r_cells = 1.25 * rest.r.iter().copied().fold(0.0, f64::max);
         for &(t, k) in &mesh.boundary_edges {
             sys.add_face(t, k);
-            for node in [
-                3 * t as usize + k as usize,
-                3 * t as usize + (k as usize + 1) % 3,
-            ] {
-                sys.bonds.mark_surface(node);
-            }
         }
         sys
     }
 
-    /// Make the face (triangle `t`, local edge `k`) a contact surface: its triangle and every
-    /// triangle in the fans of its two end vertices become candidates. The fan triangles that
+    /// Make the face (triangle `t`, local edge `k`) a contact surface: its end vertices become
+    /// surface vertices, and its triangle and every triangle in their fans candidates. The fan triangles that
     /// touch the surface only at a vertex complete the potential there: without them a piece
     /// pressed in at a vertex would meet the one-sided contribution of their neighbours'
     /// interior edges, and nothing of their own.
@@ -274,11 +268,18 @@ impl ContactSystem {
             3 * t as usize + (k as usize + 1) % 3,
         ];
         for node in ends {
-            for f in self.bonds.fan(node) {
-                if self.cand_index[f as usize] == u32::MAX {
-                    self.cand_index[f as usize] = self.candidates.len() as u32;
-                    self.candidates.push(f);
-                }
+            self.bonds.mark_surface(node);
+            self.add_fan_candidates(node);
+        }
+    }
+
+    /// Every triangle of `node`'s vertex fan becomes a candidate (those not one yet).
+    fn add_fan_candidates(&mut self, node: usize) {
+        let (index, candidates) = (&mut self.cand_index, &mut self.candidates);
+        for f in self.bonds.fan(node) {
+            if index[f as usize] == u32::MAX {
+                index[f as usize] = candidates.len() as u32;
+                candidates.push(f);
             }
         }
     }
@@ -352,13 +353,8 @@ impl ContactSystem {
     /// Every triangle of `node`'s vertex fan becomes a candidate, and its pairs are brought up to
     /// date in the next `compute`.
     fn add_fan(&mut self, node: usize) {
-        for f in self.bonds.fan(node) {
-            self.dirty.push(f);
-            if self.cand_index[f as usize] == u32::MAX {
-                self.cand_index[f as usize] = self.candidates.len() as u32;
-                self.candidates.push(f);
-            }
-        }
+        self.dirty.extend(self.bonds.fan(node));
+        self.add_fan_candidates(node);
     }
 
     /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of

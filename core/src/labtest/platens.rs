@@ -152,13 +152,23 @@ pub struct PlatenDrive {
     pub servo: Option<DamageServo>,
 }
 
+/// The speed of the coming interval [t, t + Δt] (m/s): the programme's, scaled by the adaptive
+/// control's factor when there is one (which then advances one step).
+pub(super) fn drive_speed(
+    programme: &SpeedProgramme,
+    servo: Option<&mut DamageServo>,
+    solver: &Solver,
+) -> f64 {
+    let v = programme.at(solver.time_s() + 0.5 * solver.dt_s());
+    match servo {
+        Some(servo) => v * servo.step(solver),
+        None => v,
+    }
+}
+
 impl Hook for PlatenDrive {
     fn apply_loads(&mut self, solver: &Solver, loads: &mut Loads) {
-        // The velocity of the coming interval [t, t + Δt].
-        let mut v = self.programme.at(solver.time_s() + 0.5 * solver.dt_s());
-        if let Some(servo) = self.servo.as_mut() {
-            v *= servo.step(solver);
-        }
+        let v = drive_speed(&self.programme, self.servo.as_mut(), solver);
         for &i in &self.platens {
             let p = &mut loads.platens[i];
             p.velocity = [v * p.normal[0], v * p.normal[1]];

@@ -23,7 +23,7 @@ use crate::solver::setups::{boundary_edges_where, nodes_where};
 use crate::solver::{Axis, FollowerPressure, Hook, Loads, Platen, Solver, VelocityBc};
 use crate::topology::FdemMesh;
 
-use super::platens::{DamageServo, PlatenDrive, SpeedProgramme};
+use super::platens::{DamageServo, PlatenDrive, SpeedProgramme, drive_speed};
 
 /// Length of the loading ramp, in P-wave transits across the specimen (docs/physics.md §6: ≳ 10).
 pub const RAMP_TRANSITS: f64 = 10.0;
@@ -50,11 +50,7 @@ struct GripDrive {
 
 impl Hook for GripDrive {
     fn apply_loads(&mut self, solver: &Solver, loads: &mut Loads) {
-        // The velocity of the coming interval [t, t + Δt].
-        let mut v = self.programme.at(solver.time_s() + 0.5 * solver.dt_s());
-        if let Some(servo) = self.servo.as_mut() {
-            v *= servo.step(solver);
-        }
+        let v = drive_speed(&self.programme, self.servo.as_mut(), solver);
         for &(bc, dir) in &self.grips {
             loads.bcs[bc].velocity_m_s = dir * v;
         }

@@ -12,7 +12,9 @@
 //! ```
 //! Flat contact, equal altitudes H: σ = 3 p_n d (2/H), so d = σH/(6 p_n) (see `narrow`).
 
-use grainfrac_core::contact::narrow::{Tri, node_stiffness_bound, triangle_pair};
+use grainfrac_core::contact::narrow::{
+    PairContact, Tri, may_overlap, node_stiffness_bound, triangle_pair,
+};
 
 const P_N: f64 = 1e10;
 const L: f64 = 0.1;
@@ -265,4 +267,54 @@ fn triangles_sharing_a_platen_row_store_no_spurious_energy() {
         moved.energy_j,
         c.energy_j
     );
+}
+
+/// Counter-clockwise copy of a triangle given in either orientation.
+fn ccw(t: Tri) -> Tri {
+    let a2 = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[2][0] - t[0][0]) * (t[1][1] - t[0][1]);
+    if a2 < 0.0 { [t[0], t[2], t[1]] } else { t }
+}
+
+proptest::proptest! {
+    // Cheap cases, many of them; a fixed generator seed keeps CI reproducible.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 4096,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_222),
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+    /// The contact step skips a pair that `may_overlap` rejects, so that must be exact: every
+    /// rejected pair gets nothing from `triangle_pair` (no force, no energy, not touching), and
+    /// every touching pair passes.
+    #[test]
+    fn the_separating_axis_filter_rejects_only_pairs_that_carry_nothing(
+        c in proptest::array::uniform6(-1.0f64..1.0),
+        d in proptest::array::uniform6(-1.0f64..1.0),
+    ) {
+        let a = ccw([[c[0], c[1]], [c[2], c[3]], [c[4], c[5]]]);
+        let b = ccw([[d[0], d[1]], [d[2], d[3]], [d[4], d[5]]]);
+        let contact = triangle_pair(&a, &b, P_N);
+        if !may_overlap(&a, &b) {
+            proptest::prop_assert_eq!(contact, PairContact::default());
+        }
+        if contact.touching {
+            proptest::prop_assert!(may_overlap(&a, &b));
+        }
+        proptest::prop_assert_eq!(may_overlap(&a, &b), may_overlap(&b, &a));
+    }
+}
+
+#[test]
+fn the_separating_axis_filter_parts_a_split_fan_and_keeps_an_overlap() {
+    // Two triangles of a fan around the origin, 1 nm apart at the vertex: their boxes overlap,
+    // the triangles do not.
+    let a = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]];
+    let b = [[-1e-9, 0.0], [-0.5, 1.0], [-1.0, 0.0]];
+    assert!(!may_overlap(&a, &b));
+    // Pushed 1 µm into each other, they do.
+    let b_in = b.map(|p| [p[0] + 1e-6, p[1]]);
+    assert!(may_overlap(&a, &b_in));
+    assert!(triangle_pair(&a, &b_in, P_N).touching);
+    // An inverted triangle never takes part.
+    assert!(!may_overlap(&[a[0], a[2], a[1]], &b_in));
 }

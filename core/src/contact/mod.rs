@@ -140,7 +140,8 @@ pub struct ContactStep {
     pub platen_energy_j: f64,
     /// Narrow-phase pairs tested (the Verlet list's length).
     pub pairs: usize,
-    /// Listed pairs whose bounding boxes overlap (those the narrow phase ran on).
+    /// Listed pairs the narrow phase ran on: their bounding boxes overlap and no separating
+    /// axis parts them (or they still hold a slip spring to release).
     pub live: usize,
     /// Pairs that actually overlap.
     pub touching: usize,
@@ -447,9 +448,9 @@ impl ContactSystem {
         }
         let p = self.params;
         step.pairs = self.pairs.len();
-        // Most listed pairs are idle (3 % touched in the granite UCS run): a pass over the
-        // candidates' boxes and the pair list picks the pairs whose boxes overlap, and only
-        // those run the narrow phase. An idle pair carries no force and loses its stored slip
+        // Most listed pairs are idle (5 % touched in the granite UCS run): a pass over the
+        // candidates' boxes and the pair list picks the pairs whose boxes overlap and which no
+        // separating axis parts, and only those run the narrow phase. An idle pair carries no force and loses its stored slip
         // (`pair_step` handles only pairs that passed this test).
         for &t in &self.candidates {
             self.boxes[t as usize] = bounding_box(&Self::corners(x, y, t as usize));
@@ -458,8 +459,21 @@ impl ContactSystem {
         self.live_slip.clear();
         for (k, &(a, b)) in self.pairs.iter().enumerate() {
             if boxes_overlap(&self.boxes[a as usize], &self.boxes[b as usize]) {
+                // Of these most do not overlap either: a division-free separating-axis test
+                // ends them here, as `pair_step` would (no force; an unloaded spring stays
+                // unloaded, so skipping it changes no bit). A loaded spring goes on, to be
+                // released there in pair order.
+                let slip = self.pair_slip[k];
+                if slip == SlipSpring::default()
+                    && !narrow::may_overlap(
+                        &Self::corners(x, y, a as usize),
+                        &Self::corners(x, y, b as usize),
+                    )
+                {
+                    continue;
+                }
                 self.live.push(k as u32);
-                self.live_slip.push(self.pair_slip[k]);
+                self.live_slip.push(slip);
             } else if self.pair_slip[k].stiffness > 0.0 {
                 // Most idle pairs hold no spring: only a loaded one is written.
                 step.friction_dissipated_j += self.pair_slip[k].release();

@@ -289,6 +289,36 @@ fn directed_edges(
     pass
 }
 
+/// Whether triangles `a` and `b` (counter-clockwise corners, m) may overlap: false when either
+/// is inverted or degenerate, or when all corners of one lie outside the same edge of the other
+/// (a separating axis). Exactly the pairs for which [`triangle_pair`] gets past its first tests.
+///
+/// The area coordinates are λ = c/2A with 2A > 0, so the sign test reads the cross products c
+/// themselves, the same expressions [`area_coordinates`] divides: no division. The contact step
+/// runs it on every pair whose boxes overlap, and most of those end here (the fan triangles
+/// around a loosened vertex always have overlapping boxes).
+#[inline]
+pub fn may_overlap(a: &Tri, b: &Tri) -> bool {
+    if twice_area(a) <= 0.0 || twice_area(b) <= 0.0 {
+        return false;
+    }
+    // For each edge i of `t` (opposite corner i), whether every point of `c` lies strictly
+    // outside it.
+    let outside = |t: &Tri, c: &Tri| {
+        let mut all = [true; 3];
+        for p in c {
+            let cross = |u: [f64; 2], v: [f64; 2]| {
+                (u[0] - p[0]) * (v[1] - p[1]) - (v[0] - p[0]) * (u[1] - p[1])
+            };
+            all[0] &= cross(t[1], t[2]) < 0.0;
+            all[1] &= cross(t[2], t[0]) < 0.0;
+            all[2] &= cross(t[0], t[1]) < 0.0;
+        }
+        all[0] | all[1] | all[2]
+    };
+    !(outside(b, a) || outside(a, b))
+}
+
 /// Full symmetric potential contact between triangles `a` and `b` (counter-clockwise corners,
 /// current positions, m) with penalty `p_n` (Pa). Returns zero forces when they do not
 /// overlap or either is inverted.

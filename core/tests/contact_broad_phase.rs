@@ -304,3 +304,91 @@ fn intact_block_under_random_strain_feels_no_contact() {
         "only {overlapping_neighbours} bonded overlaps"
     );
 }
+
+#[test]
+fn a_split_fan_in_the_bulk_lists_its_vertex_pairs_without_becoming_candidates() {
+    //   ┌─┬─┬─┬─┐  the vertex at the centre has a fan of eight. Two loose joints split it;
+    //   ├─┼─●─┼─┤  one triangle's copy of the vertex is pushed into a triangle of the other
+    //   ├─┼─┼─┼─┤  arc. Every pair that touches must be listed, though no triangle of the
+    //   └─┴─┴─┴─┘  fan (none has a free face) is a candidate.
+    let mesh = FdemMesh::from_triangulation(&structured_rectangle(1.0, 1.0, 4, 4));
+    let mut cs = ContactSystem::new(&mesh, params(0.01));
+    let n = mesh.n_nodes();
+    let at_centre = |k: usize| mesh.node_x[k] == 0.5 && mesh.node_y[k] == 0.5;
+    let fan: Vec<u32> = (0..n)
+        .filter(|&k| at_centre(k))
+        .map(|k| (k / 3) as u32)
+        .collect();
+    assert_eq!(fan.len(), 8);
+    let radial: Vec<usize> = (0..mesh.n_cohesive())
+        .filter(|&c| mesh.coh_nodes[c].iter().any(|&k| at_centre(k as usize)))
+        .collect();
+    assert_eq!(radial.len(), 8);
+    assert!(
+        !cs.activate_softened(&mesh, radial[0]),
+        "one loose joint splits nothing"
+    );
+    // The joint opposite in the ring: the fan splits into two arcs.
+    let opposite = radial
+        .iter()
+        .copied()
+        .find(|&c| {
+            let [a, b] = mesh.coh_tris[c];
+            let [a0, b0] = mesh.coh_tris[radial[0]];
+            ![a0, b0].contains(&a) && ![a0, b0].contains(&b) && {
+                let mut probe = cs.clone();
+                probe.activate_softened(&mesh, c)
+            }
+        })
+        .unwrap();
+    assert!(cs.activate_softened(&mesh, opposite));
+    for t in &fan {
+        assert!(
+            !cs.candidates().contains(t),
+            "fan triangle {t} became a candidate"
+        );
+    }
+    // Push one fan triangle's corner into a triangle of the other arc, towards its centroid.
+    let (a, b) = fan
+        .iter()
+        .flat_map(|&a| fan.iter().map(move |&b| (a, b)))
+        .find(|&(a, b)| a < b && cs.may_touch(a as usize, b as usize))
+        .unwrap();
+    let (mut x, mut y) = (mesh.node_x.clone(), mesh.node_y.clone());
+    let corner = FdemMesh::tri_nodes(a as usize)
+        .into_iter()
+        .find(|&k| at_centre(k))
+        .unwrap();
+    let g = FdemMesh::tri_nodes(b as usize)
+        .into_iter()
+        .fold([0.0; 2], |g, k| {
+            [g[0] + mesh.node_x[k] / 3.0, g[1] + mesh.node_y[k] / 3.0]
+        });
+    x[corner] += 0.1 * (g[0] - 0.5);
+    y[corner] += 0.1 * (g[1] - 0.5);
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let v = vec![0.0; n];
+    let step = cs.compute(
+        NodalState::new(&x, &y, &v, &v, &mut fx, &mut fy),
+        1e-6,
+        &mut [],
+    );
+    assert!(step.touching > 0, "the pushed corner must touch");
+    assert!(fx[corner] != 0.0 || fy[corner] != 0.0);
+    // Brute force over every triangle pair: each one that overlaps and may touch is listed.
+    let corners = |t: usize| FdemMesh::tri_nodes(t).map(|k| [x[k], y[k]]);
+    let mut overlapping = 0;
+    for p in 0..mesh.n_triangles() {
+        for q in p + 1..mesh.n_triangles() {
+            let c = grainfrac_core::contact::narrow::triangle_pair(&corners(p), &corners(q), 1e9);
+            if c.touching && cs.may_touch(p, q) {
+                overlapping += 1;
+                assert!(
+                    cs.pairs().contains(&(p as u32, q as u32)),
+                    "({p}, {q}) not listed"
+                );
+            }
+        }
+    }
+    assert!(overlapping > 0);
+}

@@ -5,7 +5,8 @@
 //! once [`ContactSystem::activate_broken`] is called, both triangles of every broken joint, each
 //! with the triangles that touch that face at one of its end vertices.
 //! Pairs held by joints that have not yet yielded never interact ([`exclusion`]);
-//! [`ContactSystem::activate_softened`] lets go of a vertex once its joints have.
+//! [`ContactSystem::activate_softened`] lets go of a vertex once its joints have, and lists the
+//! vertex-sharing pairs that frees (its fan triangles need not be candidates).
 //!
 //! Order within a solver step: triangle and joint forces at x_n; [`ContactSystem::activate_broken`]
 //! for every joint that broke in that update; then one call of [`ContactSystem::compute`] with
@@ -196,6 +197,17 @@ pub struct ContactSystem {
     /// The listed pairs whose boxes overlap this step (indices into `pairs`), and their springs.
     live: Vec<u32>,
     live_slip: Vec<SlipSpring>,
+    /// Scratch of the pair filter: indices into `pairs` whose boxes overlap or whose spring is
+    /// loaded.
+    near: Vec<u32>,
+    /// The vertex-sharing pairs that loosened joints freed (a < b, in the order they were
+    /// freed, possibly twice): listed on every search whether or not their triangles are
+    /// candidates. Those from `fan_fresh` on are not in the list yet.
+    fan_pairs: Vec<(u32, u32)>,
+    fan_fresh: usize,
+    /// Triangles of `fan_pairs` (each once), boxed every step with the candidates.
+    fan_tris: Vec<u32>,
+    in_fan_tris: Vec<bool>,
 }
 
 impl ContactSystem {
@@ -247,6 +259,11 @@ impl ContactSystem {
             boxes: vec![[0.0; 4]; nt],
             live: Vec::new(),
             live_slip: Vec::new(),
+            near: Vec::new(),
+            fan_pairs: Vec::new(),
+            fan_fresh: 0,
+            fan_tris: Vec::new(),
+            in_fan_tris: vec![false; nt],
         };
         let all: Vec<u32> = (0..nt as u32).collect();
         let mut rest = Circles::default();
@@ -328,9 +345,15 @@ impl ContactSystem {
 
     /// Joint `cohesive` has passed its peak: it no longer holds its two vertices, so triangles of
     /// their fans that only it connected may touch (the pair across it waits for the break).
-    /// Their fans become candidates and the next `compute` adds the pairs this frees, as for
-    /// [`ContactSystem::activate_broken`]. Calling it again for the same joint does nothing.
-    /// Returns whether some pair may now touch that could not before.
+    /// The vertex-sharing pairs this frees are listed from the next `compute` on. Calling it
+    /// again for the same joint does nothing. Returns whether some pair may now touch that
+    /// could not before.
+    ///
+    /// Only those pairs are listed, not every pair of the fan's triangles: a triangle whose
+    /// three edges are still joined (a fan triangle in the bulk) can touch nothing but the
+    /// triangles that share a vertex with it, so making it a candidate would list idle pairs
+    /// with every candidate within reach (twice the pairs of the granite UCS run, for the same
+    /// forces). Once one of its joints breaks it becomes a candidate like any other.
     ///
     /// A loosened joint with an end on the surface also exposes its faces to the platens: the
     /// copy of a surface vertex that only this joint held to its neighbours would otherwise sink
@@ -340,7 +363,7 @@ impl ContactSystem {
         let split = self.bonds.loosen_joint(cohesive);
         for (node, split) in [ap, aq].into_iter().zip(split) {
             if split {
-                self.add_fan(node as usize);
+                self.add_fan_pairs(node as usize);
             }
         }
         let surface = [ap, aq].iter().any(|&n| self.bonds.on_surface(n as usize));
@@ -351,11 +374,20 @@ impl ContactSystem {
         split.contains(&true)
     }
 
-    /// Every triangle of `node`'s vertex fan becomes a candidate, and its pairs are brought up to
-    /// date in the next `compute`.
-    fn add_fan(&mut self, node: usize) {
-        self.dirty.extend(self.bonds.fan(node));
-        self.add_fan_candidates(node);
+    /// The pairs of `node`'s vertex fan that may touch join `fan_pairs` (from the next
+    /// `compute` on), their triangles `fan_tris`.
+    fn add_fan_pairs(&mut self, node: usize) {
+        let bonds = &self.bonds;
+        for (i, a) in bonds.fan(node).enumerate() {
+            for b in bonds.fan(node).skip(i + 1) {
+                if a != b && bonds.may_touch(a as usize, b as usize) {
+                    self.fan_pairs.push((a.min(b), a.max(b)));
+                }
+            }
+            if !std::mem::replace(&mut self.in_fan_tris[a as usize], true) {
+                self.fan_tris.push(a);
+            }
+        }
     }
 
     /// Largest nodal stiffness contact can add anywhere in `mesh`, N/m per m: the maximum of
@@ -414,6 +446,7 @@ impl ContactSystem {
             + self.results.capacity()
             + self.live.capacity()
             + self.live_slip.capacity()
+            + self.near.capacity()
     }
 
     /// Whether triangles `a`, `b` may interact (not held by intact joints).
@@ -437,10 +470,12 @@ impl ContactSystem {
     ) -> ContactStep {
         let (x, y) = (nodes.x, nodes.y);
         let mut step = ContactStep::default();
-        if self.needs_search || self.moved_beyond_skin(x, y) {
+        // The boxes are those of the current positions whatever the list does next.
+        let moved = self.boxes_and_skin(x, y);
+        if self.needs_search || moved {
             self.search(x, y);
             step.searched = true;
-        } else if !self.dirty.is_empty() {
+        } else if !self.dirty.is_empty() || self.fan_fresh < self.fan_pairs.len() {
             if !self.update(x, y) {
                 self.search(x, y);
             }
@@ -450,34 +485,42 @@ impl ContactSystem {
         step.pairs = self.pairs.len();
         // Most listed pairs are idle (5 % touched in the granite UCS run): a pass over the
         // candidates' boxes and the pair list picks the pairs whose boxes overlap and which no
-        // separating axis parts, and only those run the narrow phase. An idle pair carries no force and loses its stored slip
-        // (`pair_step` handles only pairs that passed this test).
-        for &t in &self.candidates {
-            self.boxes[t as usize] = bounding_box(&Self::corners(x, y, t as usize));
-        }
+        // separating axis parts, and only those run the narrow phase. An idle pair carries no
+        // force and loses its stored slip (`pair_step` handles only pairs that passed).
         self.live.clear();
         self.live_slip.clear();
-        for (k, &(a, b)) in self.pairs.iter().enumerate() {
-            if boxes_overlap(&self.boxes[a as usize], &self.boxes[b as usize]) {
-                // Of these most do not overlap either: a division-free separating-axis test
-                // ends them here, as `pair_step` would (no force; an unloaded spring stays
-                // unloaded, so skipping it changes no bit). A loaded spring goes on, to be
-                // released there in pair order.
-                let slip = self.pair_slip[k];
-                if slip == SlipSpring::default()
-                    && !narrow::may_overlap(
-                        &Self::corners(x, y, a as usize),
-                        &Self::corners(x, y, b as usize),
-                    )
-                {
-                    continue;
-                }
-                self.live.push(k as u32);
-                self.live_slip.push(slip);
-            } else if self.pair_slip[k].stiffness > 0.0 {
-                // Most idle pairs hold no spring: only a loaded one is written.
+        // First a branch-free pass: the pairs whose boxes overlap or whose spring is loaded.
+        self.near.resize(self.pairs.len(), 0);
+        let mut n_near = 0;
+        let (near, boxes) = (&mut self.near[..], &self.boxes[..]);
+        for (k, (&(a, b), slip)) in self.pairs.iter().zip(&self.pair_slip).enumerate() {
+            near[n_near] = k as u32;
+            let overlap = boxes_overlap(&boxes[a as usize], &boxes[b as usize]);
+            n_near += (overlap | (slip.stiffness > 0.0)) as usize;
+        }
+        for &k in &self.near[..n_near] {
+            let k = k as usize;
+            let (a, b) = self.pairs[k];
+            if !boxes_overlap(&self.boxes[a as usize], &self.boxes[b as usize]) {
+                // An idle pair with a loaded spring: it lets go (most idle pairs hold none).
                 step.friction_dissipated_j += self.pair_slip[k].release();
+                continue;
             }
+            // Of these most do not overlap either: a division-free separating-axis test ends
+            // them here, as `pair_step` would (no force; an unloaded spring stays unloaded, so
+            // skipping it changes no bit). A loaded spring goes on, to be released there in
+            // pair order.
+            let slip = self.pair_slip[k];
+            if slip == SlipSpring::default()
+                && !narrow::may_overlap(
+                    &Self::corners(x, y, a as usize),
+                    &Self::corners(x, y, b as usize),
+                )
+            {
+                continue;
+            }
+            self.live.push(k as u32);
+            self.live_slip.push(slip);
         }
         step.live = self.live.len();
         // Live pairs are evaluated in parallel chunks into a reused buffer, then scattered
@@ -625,5 +668,7 @@ fn bounding_box(t: &Tri) -> [f64; 4] {
 /// Whether two bounding boxes (as [`bounding_box`] gives them) overlap.
 #[inline]
 fn boxes_overlap(a: &[f64; 4], b: &[f64; 4]) -> bool {
-    a[0] <= b[1] && b[0] <= a[1] && a[2] <= b[3] && b[2] <= a[3]
+    // `&`, not `&&`: four compares and no branch (the caller's one branch is hard enough to
+    // predict).
+    (a[0] <= b[1]) & (b[0] <= a[1]) & (a[2] <= b[3]) & (b[2] <= a[3])
 }

@@ -82,7 +82,10 @@ impl ContactSystem {
             let (a, b) = (cands[p.0 as usize], cands[p.1 as usize]);
             *p = (a.min(b), a.max(b));
         }
+        self.scratch_pairs.extend_from_slice(&self.fan_pairs);
+        self.fan_fresh = self.fan_pairs.len();
         self.scratch_pairs.sort_unstable();
+        self.scratch_pairs.dedup();
         self.merge_pairs(false);
         self.mark_searched(0, x, y);
         self.needs_search = false;
@@ -133,6 +136,9 @@ impl ContactSystem {
             }
         }
         self.dirty.clear();
+        self.scratch_pairs
+            .extend_from_slice(&self.fan_pairs[self.fan_fresh..]);
+        self.fan_fresh = self.fan_pairs.len();
         self.scratch_pairs.sort_unstable();
         self.scratch_pairs.dedup();
         self.merge_pairs(true);
@@ -174,15 +180,25 @@ impl ContactSystem {
         }
     }
 
-    /// Whether the node of some listed candidate (one with a circle; those added since get
-    /// theirs in the next update) has moved more than the skin from its reference.
-    pub(super) fn moved_beyond_skin(&self, x: &[f64], y: &[f64]) -> bool {
+    /// Writes the bounding box of every candidate at positions `x`, `y` into `boxes`, and
+    /// returns whether the node of some listed candidate (one with a circle; those added since
+    /// get theirs in the next update) has moved more than the skin from its reference: one
+    /// pass over the candidates' corners for both.
+    pub(super) fn boxes_and_skin(&mut self, x: &[f64], y: &[f64]) -> bool {
         let s2 = self.params.skin_m * self.params.skin_m;
-        self.candidates[..self.circles.r.len()].iter().any(|&t| {
-            FdemMesh::tri_nodes(t as usize).into_iter().any(|n| {
-                let (dx, dy) = (x[n] - self.x_search[n], y[n] - self.y_search[n]);
-                dx * dx + dy * dy > s2
-            })
-        })
+        let listed = self.circles.r.len();
+        let mut moved = false;
+        for &t in &self.candidates[..listed] {
+            let c = Self::corners(x, y, t as usize);
+            self.boxes[t as usize] = super::bounding_box(&c);
+            for (p, n) in c.iter().zip(FdemMesh::tri_nodes(t as usize)) {
+                let (dx, dy) = (p[0] - self.x_search[n], p[1] - self.y_search[n]);
+                moved |= dx * dx + dy * dy > s2;
+            }
+        }
+        for &t in self.candidates[listed..].iter().chain(&self.fan_tris) {
+            self.boxes[t as usize] = super::bounding_box(&Self::corners(x, y, t as usize));
+        }
+        moved
     }
 }

@@ -12,6 +12,7 @@ pub mod mesh;
 pub mod output;
 pub mod scene;
 pub mod solver;
+pub mod stats;
 pub mod summary;
 pub mod topology;
 

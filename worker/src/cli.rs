@@ -29,6 +29,40 @@ pub enum Command {
     /// Many realizations checked for energy growth and balance: DIR/soak.csv, soak.md, and
     /// the files of every failing run.
     Soak(SoakArgs),
+    /// Mesh convergence over element sizes and realizations: DIR/converge.csv, converge.md,
+    /// converge.svg.
+    Converge(ConvergeArgs),
+}
+
+/// Arguments of `converge`.
+#[derive(Debug, Args)]
+pub struct ConvergeArgs {
+    /// The scene (JSON, "version": 1): its seed, and its realization as the first one.
+    pub scene: PathBuf,
+    /// Output directory (created; not touched when a level's scene is rejected).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Element sizes: the coarsest, then each `--ratio` times finer.
+    #[arg(long, default_value_t = 4)]
+    pub levels: usize,
+    /// Refinement ratio between levels.
+    #[arg(long, default_value_t = 1.25)]
+    pub ratio: f64,
+    /// Coarsest element size, mm (default: the scene's `mesh.element_size_mm`).
+    #[arg(long)]
+    pub coarsest_mm: Option<f64>,
+    /// Realizations per level: the scene's `realization` and the ones after it.
+    #[arg(long, default_value_t = 5)]
+    pub realizations: u64,
+    /// Runs at once.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Solver threads per run.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Reuse runs this same build left in DIR (`DIR/h<size>_r<realization>/build.txt`).
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Arguments of `soak`.

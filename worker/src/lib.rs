@@ -8,6 +8,7 @@ pub mod backoff;
 pub mod batch;
 pub mod cli;
 pub mod client;
+pub mod converge_cmd;
 pub mod logging;
 pub mod mesh_cmd;
 pub mod pull;
@@ -60,6 +61,7 @@ pub fn run_cli(cli: Cli) -> ExitCode {
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::Study(args)) => study_cmd::run(&args),
         Some(Command::Soak(args)) => soak_cmd::run(&args),
+        Some(Command::Converge(args)) => converge_cmd::run(&args),
         None => match cli.pull.server {
             Some(_) => pull_cmd::run(&cli.pull),
             None => Err(CliError::BadInput(

@@ -239,7 +239,7 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
 
 /// The summary a previous study left in `dir`, when this same build (its [`build_id`], which
 /// names the core version too) ran `scene` there.
-fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Summary> {
+pub(crate) fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) -> Option<Summary> {
     if fs::read_to_string(dir.join(BUILD_FILE)).ok()? != build {
         return None;
     }
@@ -254,7 +254,7 @@ pub const BUILD_FILE: &str = "build.txt";
 /// What identifies this build of the worker for `--resume`: the core version and a hash of
 /// the executable itself. The crate version alone did not change when the solver did, so a
 /// rebuilt worker would have reused runs of the old solver.
-fn build_id() -> Result<String, CliError> {
+pub(crate) fn build_id() -> Result<String, CliError> {
     use std::hash::Hasher;
     let exe = std::env::current_exe().and_then(fs::read).map_err(|e| {
         CliError::Failed(format!("cannot read this executable to identify it: {e}"))
@@ -271,7 +271,7 @@ fn build_id() -> Result<String, CliError> {
 }
 
 /// Broken joints at the peak, and the fraction of them on grain boundaries (NaN without any).
-fn at_peak(s: &Summary) -> (f64, f64) {
+pub(crate) fn at_peak(s: &Summary) -> (f64, f64) {
     match &s.crack_states.peak {
         Some(p) => {
             let j = &p.joints;

@@ -2,10 +2,10 @@
 //! `scenes/tiny-ucs.json` (three element sizes × two realizations), its files and tables, a
 //! resumed study that reuses every run, and a level the scene rules reject.
 
-use std::path::Path;
-use std::process::Command;
+mod support;
 
-const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
+use std::ffi::OsString;
+use std::path::Path;
 
 fn scene() -> &'static Path {
     Path::new(concat!(
@@ -15,20 +15,15 @@ fn scene() -> &'static Path {
 }
 
 fn converge(out: &Path, extra: &[&str]) -> (i32, String, String) {
-    let o = Command::new(BIN)
-        .arg("converge")
-        .arg(scene())
-        .arg("--out")
-        .arg(out)
-        .args(["--levels", "3", "--realizations", "2", "--jobs", "2"])
-        .args(extra)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    let mut args: Vec<OsString> = vec![
+        "converge".into(),
+        scene().into(),
+        "--out".into(),
+        out.into(),
+    ];
+    args.extend(["--levels", "3", "--realizations", "2", "--jobs", "2"].map(OsString::from));
+    args.extend(extra.iter().map(OsString::from));
+    support::worker(&args)
 }
 
 #[test]

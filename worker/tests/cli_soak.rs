@@ -6,10 +6,10 @@
 //! contact and friction on) on seeds 6 and 7: before the fixes of issue 15, realizations 1 of
 //! both ended with balance errors of 1.8 and 3.3 %.
 
-use std::path::Path;
-use std::process::Command;
+mod support;
 
-const BIN: &str = env!("CARGO_BIN_EXE_grainfrac-worker");
+use std::ffi::OsString;
+use std::path::Path;
 
 fn scene() -> &'static Path {
     Path::new(concat!(
@@ -26,20 +26,10 @@ fn small_granite() -> &'static Path {
 }
 
 fn soak(scene: &Path, seeds: &str, out: &Path, extra: &[&str]) -> (i32, String, String) {
-    let o = Command::new(BIN)
-        .arg("soak")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(["--seeds", seeds, "--realizations", "2", "--jobs", "2"])
-        .args(extra)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    let mut args: Vec<OsString> = vec!["soak".into(), scene.into(), "--out".into(), out.into()];
+    args.extend(["--seeds", seeds, "--realizations", "2", "--jobs", "2"].map(OsString::from));
+    args.extend(extra.iter().map(OsString::from));
+    support::worker(&args)
 }
 
 #[test]
@@ -104,15 +94,15 @@ fn failing_runs_keep_their_files_and_first_anomaly() {
 fn bad_seeds_are_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("soak");
-    let o = Command::new(BIN)
-        .arg("soak")
-        .arg(scene())
-        .arg("--out")
-        .arg(&out)
-        .args(["--seeds", "4..2"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
+    let (code, _, stderr) = support::worker(&[
+        "soak".as_ref(),
+        scene().as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--seeds".as_ref(),
+        "4..2".as_ref(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--seeds"), "{stderr}");
     assert!(!out.exists());
 }

@@ -12,6 +12,7 @@ use std::process::Command;
 
 #[path = "../../../tests/src/needs.rs"]
 mod needs;
+#[allow(unused_imports)]
 pub use needs::needs;
 
 /// `program` if `program ARGS` starts and exits 0, else what to install.
@@ -53,4 +54,17 @@ pub fn python_with(modules: &[&str]) -> Result<PathBuf, String> {
         modules.join(" and "),
         why.join("; ")
     ))
+}
+
+/// Runs this crate's `grainfrac-worker` binary with `args`: (exit code, stdout, stderr).
+pub fn worker<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_grainfrac-worker"))
+        .args(args)
+        .output()
+        .expect("run grainfrac-worker");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }

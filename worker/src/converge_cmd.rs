@@ -331,36 +331,29 @@ pub fn converge_markdown(rows: &[ConvergeRow], sizes: &[f64], ratio: f64) -> Str
         };
         let _ = writeln!(
             out,
-            "## {name}\n\n| h mm | n | mean ± 95 % CI{unit} | sd | mean vs finest | mean change from previous | realizations' changes: rms, max |\n|---|---|---|---|---|---|---|"
+            "## {name}\n\n| h mm | n | mean ± 95 % CI{unit} | sd | mean vs finest | realizations vs finest: rms, max | mean change from previous | realizations' changes: rms, max |\n|---|---|---|---|---|---|---|---|"
         );
+        let finest_values = values.last().cloned().unwrap_or_default();
         let finest = stats.last().map_or(f64::NAN, |s| s.mean);
         for (level, (h, st)) in sizes.iter().zip(&stats).enumerate() {
             let (change, spread) = if level == 0 {
                 ("".to_string(), "".to_string())
             } else {
                 let prev = &stats[level - 1];
-                // The realizations' own changes, paired by realization.
-                let own: Vec<f64> = values[level]
-                    .iter()
-                    .zip(&values[level - 1])
-                    .map(|(a, b)| (a - b) / b)
-                    .filter(|c| c.is_finite())
-                    .collect();
-                let rms = (own.iter().map(|c| c * c).sum::<f64>() / own.len().max(1) as f64).sqrt();
-                let max = own.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 (
                     pct((st.mean - prev.mean) / prev.mean),
-                    format!("{:.1} %, {:.1} %", 100.0 * rms, 100.0 * max),
+                    paired_spread(&values[level], &values[level - 1]),
                 )
             };
             let _ = writeln!(
                 out,
-                "| {h:.3} | {} | {} ± {} | {} | {} | {change} | {spread} |",
+                "| {h:.3} | {} | {} ± {} | {} | {} | {} | {change} | {spread} |",
                 st.n,
                 num(st.mean),
                 num(st.ci),
                 num(st.sd),
                 pct((st.mean - finest) / finest),
+                paired_spread(&values[level], &finest_values),
             );
         }
         let means: Vec<f64> = stats.iter().map(|s| s.mean).collect();
@@ -400,6 +393,23 @@ pub fn converge_markdown(rows: &[ConvergeRow], sizes: &[f64], ratio: f64) -> Str
         }
     }
     out
+}
+
+/// The rms and largest relative difference of `a` from `b`, paired by realization (pairs with a
+/// failed run or a zero left out), as "rms %, max %".
+fn paired_spread(a: &[f64], b: &[f64]) -> String {
+    let own: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .map(|(a, b)| (a - b) / b)
+        .filter(|c| c.is_finite())
+        .collect();
+    if own.is_empty() {
+        return "–".into();
+    }
+    let rms = (own.iter().map(|c| c * c).sum::<f64>() / own.len() as f64).sqrt();
+    let max = own.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    format!("{:.1} %, {:.1} %", 100.0 * rms, 100.0 * max)
 }
 
 fn num(x: f64) -> String {

@@ -56,7 +56,14 @@ fn a_small_study_runs_every_level_and_realization_and_resumes() {
     assert!(per_level[0] < per_level[2], "{per_level:?}");
     let md = std::fs::read_to_string(out.join("converge.md")).unwrap();
     assert_eq!(md, stdout);
-    for section in ["## peak stress", "## E", "## CI", "## CD", "mean vs finest"] {
+    for section in [
+        "## peak stress",
+        "## E",
+        "## CI",
+        "## CD",
+        "mean vs finest",
+        "realizations vs finest",
+    ] {
         assert!(md.contains(section), "{section} missing:\n{md}");
     }
     let svg = std::fs::read_to_string(out.join("converge.svg")).unwrap();

@@ -323,6 +323,10 @@ pub fn converge_markdown(rows: &[ConvergeRow], sizes: &[f64], ratio: f64) -> Str
     out.push('\n');
     for (q, (name, unit, _)) in QUANTITIES.iter().enumerate() {
         let values = by_level(rows, sizes.len(), q);
+        if !values.iter().flatten().any(|v| v.is_finite()) {
+            // Not defined for this test (E, CI and CD of a Brazilian disc).
+            continue;
+        }
         let stats: Vec<Stat> = values.iter().map(|v| stat(v)).collect();
         let unit = if unit.is_empty() {
             String::new()

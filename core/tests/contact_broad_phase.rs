@@ -328,7 +328,7 @@ fn a_split_fan_in_the_bulk_lists_its_vertex_pairs_without_becoming_candidates() 
         !cs.activate_softened(&mesh, radial[0]),
         "one loose joint splits nothing"
     );
-    // The joint opposite in the ring: the fan splits into two arcs.
+    // A second one, not next to the first, that splits the fan into two arcs.
     let opposite = radial
         .iter()
         .copied()

@@ -200,9 +200,10 @@ pub struct ContactSystem {
     /// Scratch of the pair filter: indices into `pairs` whose boxes overlap or whose spring is
     /// loaded.
     near: Vec<u32>,
-    /// The vertex-sharing pairs that loosened joints freed (a < b, in the order they were
-    /// freed, possibly twice): listed on every search whether or not their triangles are
-    /// candidates. Those from `fan_fresh` on are not in the list yet.
+    /// The vertex-sharing pairs that loosened joints freed (a < b): listed on every search
+    /// whether or not their triangles are candidates. Sorted and each once up to `fan_fresh`
+    /// (every search makes it so); those added since, possibly again when a vertex splits once
+    /// more, are not in the list yet.
     fan_pairs: Vec<(u32, u32)>,
     fan_fresh: usize,
     /// Triangles of `fan_pairs` (each once), boxed every step with the candidates.
@@ -380,7 +381,7 @@ impl ContactSystem {
         let bonds = &self.bonds;
         for (i, a) in bonds.fan(node).enumerate() {
             for b in bonds.fan(node).skip(i + 1) {
-                if a != b && bonds.may_touch(a as usize, b as usize) {
+                if bonds.may_touch(a as usize, b as usize) {
                     self.fan_pairs.push((a.min(b), a.max(b)));
                 }
             }

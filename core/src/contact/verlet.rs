@@ -82,6 +82,8 @@ impl ContactSystem {
             let (a, b) = (cands[p.0 as usize], cands[p.1 as usize]);
             *p = (a.min(b), a.max(b));
         }
+        self.fan_pairs.sort_unstable();
+        self.fan_pairs.dedup();
         self.scratch_pairs.extend_from_slice(&self.fan_pairs);
         self.fan_fresh = self.fan_pairs.len();
         self.scratch_pairs.sort_unstable();

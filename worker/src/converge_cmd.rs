@@ -25,8 +25,6 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use grainfrac_core::Scene;
-use grainfrac_core::labtest::{RunOptions, run_scene};
-use grainfrac_core::output::write_results;
 use grainfrac_core::stats::ci95_half_width;
 use grainfrac_core::summary::Summary;
 
@@ -34,7 +32,7 @@ use crate::CliError;
 use crate::batch::run_parallel;
 use crate::cli::ConvergeArgs;
 use crate::run_cmd::{check_outputs, init_logging, load_scene};
-use crate::study_cmd::{BUILD_FILE, at_peak, build_id, previous_run};
+use crate::study_cmd::{at_peak, build_id, previous_run, run_and_write};
 
 /// Reads one quantity from a summary.
 pub type Reader = fn(&Summary) -> f64;
@@ -195,19 +193,9 @@ pub fn run(args: &ConvergeArgs) -> Result<(), CliError> {
             return row(Some(previous), String::new());
         }
         tracing::info!(h_mm, realization, "convergence run");
-        match run_scene(s, RunOptions::default()) {
-            Ok(r) => {
-                let written = write_results(&dirs[i], &r, s)
-                    .map_err(|e| e.to_string())
-                    .and_then(|_| {
-                        fs::write(dirs[i].join(BUILD_FILE), build).map_err(|e| e.to_string())
-                    });
-                if let Err(e) = written {
-                    *write_error.lock().unwrap() = Some(format!("{}: {e}", dirs[i].display()));
-                }
-                row(Some(r.summary), String::new())
-            }
-            Err(e) => row(None, format!("failed: {e}")),
+        match run_and_write(s, &dirs[i], build, &write_error) {
+            Ok(summary) => row(Some(summary), String::new()),
+            Err(e) => row(None, e),
         }
     })
     .map_err(CliError::Failed)?;

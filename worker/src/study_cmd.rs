@@ -202,21 +202,9 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
             }
             Ok(s) => {
                 tracing::info!(axis = p.axis.as_str(), factor = p.factor, "study run");
-                match run_scene(s, RunOptions::default()) {
-                    Ok(r) => {
-                        let written = write_results(&out_dirs[i], &r, s)
-                            .map_err(|e| e.to_string())
-                            .and_then(|_| {
-                                fs::write(out_dirs[i].join(BUILD_FILE), build)
-                                    .map_err(|e| e.to_string())
-                            });
-                        if let Err(e) = written {
-                            *write_error.lock().unwrap() =
-                                Some(format!("{}: {e}", out_dirs[i].display()));
-                        }
-                        row(Some(r.summary), p.note.clone())
-                    }
-                    Err(e) => row(None, format!("failed: {e}")),
+                match run_and_write(s, &out_dirs[i], build, &write_error) {
+                    Ok(summary) => row(Some(summary), p.note.clone()),
+                    Err(e) => row(None, e),
                 }
             }
         }
@@ -235,6 +223,26 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     fs::write(args.out.join("study.svg"), study_svg(&rows, &reference)).map_err(failed)?;
     print!("{md}");
     Ok(())
+}
+
+/// Runs `scene` and writes its result files and [`BUILD_FILE`] (naming `build`) into `dir`:
+/// its summary, or "failed: …" when the run failed. A write error does not lose the summary:
+/// it goes to `write_error` (the last one kept), for the caller to report once every run is
+/// done.
+pub(crate) fn run_and_write(
+    scene: &Scene,
+    dir: &std::path::Path,
+    build: &str,
+    write_error: &Mutex<Option<String>>,
+) -> Result<Summary, String> {
+    let r = run_scene(scene, RunOptions::default()).map_err(|e| format!("failed: {e}"))?;
+    let written = write_results(dir, &r, scene)
+        .map_err(|e| e.to_string())
+        .and_then(|_| fs::write(dir.join(BUILD_FILE), build).map_err(|e| e.to_string()));
+    if let Err(e) = written {
+        *write_error.lock().unwrap() = Some(format!("{}: {e}", dir.display()));
+    }
+    Ok(r.summary)
 }
 
 /// The summary a previous study left in `dir`, when this same build (its [`build_id`], which

@@ -115,6 +115,15 @@ pub struct StudyArgs {
     /// interrupted study goes on where it stopped, and a rebuilt solver runs everything again.
     #[arg(long)]
     pub resume: bool,
+    /// Run every set-up on this many realizations (the reference's, then the next ones), each
+    /// against the reference of the same realization; the table gives the rms and largest
+    /// error over them. With more than one, run folders end in `_r<realization>`.
+    #[arg(long, default_value_t = 1)]
+    pub realizations: u64,
+    /// Run only the reference and the `--compare` scenes, not the one-knob variants (for a
+    /// reference too slow to vary every knob from).
+    #[arg(long)]
+    pub only_compare: bool,
 }
 
 /// Arguments of `run`.

@@ -16,13 +16,23 @@
 //! | `numerics.penalty_factor` | ×0.5 |
 //!
 //! `--compare SCENE` adds runs of other scenes (same comparison), typically the production
-//! defaults, which coarsen several knobs at once. For every run: wall time and the relative error
-//! against the reference of Young's modulus, peak stress, the broken-joint count at the stop and
-//! at the peak, and the absolute error of the share of grain-boundary joints at the peak
-//! (docs/physics.md §8.7: the stop is the most rate-sensitive moment; the peak is defined).
-//! Writes
-//! `DIR/study.csv`, `DIR/study.md` (the table), `DIR/study.svg` (wall time against relative
-//! error, one panel per quantity) and every run's own result files in `DIR/<axis>_<factor>/`. A
+//! defaults, which coarsen several knobs at once; they run on the reference's seed and
+//! realization whatever their files name, so every set-up sees the same grain structures.
+//! `--only-compare` leaves the one-knob variants out (for a reference too slow to vary each knob
+//! from, such as the converged one). `--realizations N` runs every set-up on the reference's
+//! realization and the N − 1 after it, each measured against the reference of its own
+//! realization: a statistic from one grain structure is an anecdote.
+//!
+//! For every run: wall time, element-steps (a cost that does not depend on the machine) and the
+//! signed errors against the reference: relative in Young's modulus, peak stress, the
+//! broken-joint count at the stop and at the peak, CI and CD, and absolute in the share of
+//! grain-boundary joints at the peak (docs/physics.md §8.7: the stop is the most rate-sensitive
+//! moment; the peak is defined). Per set-up the table gives the mean (the bias), the rms and the
+//! largest error over the realizations, and whether the set-up is on the front: no other is at
+//! most as costly and at most as wrong (rms) in peak and in cracks at the peak. Writes
+//! `DIR/study.csv` (one line per run), `DIR/study.md` (one line per set-up), `DIR/study.svg` (rms
+//! error against element-steps, one panel per quantity) and every run's own result files in
+//! `DIR/<axis>_<factor>/` (`…_r<realization>` with several realizations). A
 //! variant the scene rules reject (e.g. an element size too coarse for the grains) is skipped
 //! with a note; a run that fails is reported as failed. `--resume` reuses the runs an earlier
 //! study of the same scenes left in DIR, made by this very build (`<run>/build.txt`). `--jobs N`
@@ -73,6 +83,9 @@ pub const AXES: [(&str, Variation); 6] = [
 /// Axis name of the `--compare` rows.
 pub const COMPARE: &str = "compare";
 
+/// Axis name of the reference rows.
+pub const REFERENCE: &str = "reference";
+
 /// One run of the study.
 #[derive(Debug, Clone)]
 pub struct StudyRow {
@@ -82,46 +95,55 @@ pub struct StudyRow {
     pub factor: f64,
     /// The knob's value in this run.
     pub value: f64,
+    /// The realization it ran (the reference's seed throughout).
+    pub realization: u64,
     /// The run's summary (None when it failed or was skipped).
     pub summary: Option<Summary>,
     /// Why it has no summary (or, for `compare`, which scene it was).
     pub note: String,
 }
 
+impl StudyRow {
+    /// Whether `self` and `other` are runs of the same set-up (on any realization).
+    fn same_setup(&self, other: &StudyRow) -> bool {
+        self.axis == other.axis
+            && self.factor == other.factor
+            && (self.axis != COMPARE || self.note == other.note)
+    }
+}
+
 fn get_mut<'a>(v: &'a mut serde_json::Value, path: &str) -> &'a mut serde_json::Value {
     path.split('.').fold(v, |v, k| &mut v[k])
 }
 
-/// Relative error |a − b|/|b| (0 when both are 0).
-pub fn rel_err(a: f64, b: f64) -> f64 {
-    if b == 0.0 {
-        if a == 0.0 { 0.0 } else { f64::INFINITY }
-    } else {
-        ((a - b) / b).abs()
-    }
-}
-
-/// One planned run: (axis, factor, value, output folder name, scene or why it was rejected, note).
+/// One planned run: (axis, factor, value, realization, output folder name, scene or why it was
+/// rejected, note).
 struct Planned {
     axis: String,
     factor: f64,
     value: f64,
+    realization: u64,
     name: String,
     scene: Result<Scene, String>,
     note: String,
 }
 
-/// The variants of the reference, in table order.
-fn plan(scene: &Scene) -> Vec<Planned> {
+/// The variants of the reference, in table order (none with `only_reference`), on the
+/// reference's own realization.
+fn plan(scene: &Scene, only_reference: bool) -> Vec<Planned> {
     let base = scene.to_value();
     let mut out = vec![Planned {
-        axis: "reference".into(),
+        axis: REFERENCE.into(),
         factor: 1.0,
         value: 0.0,
-        name: "reference".into(),
+        realization: scene.realization,
+        name: REFERENCE.into(),
         scene: Ok(scene.clone()),
         note: String::new(),
     }];
+    if only_reference {
+        return out;
+    }
     for (axis, variation) in AXES {
         let reference = get_mut(&mut base.clone(), axis).as_f64().unwrap_or(0.0);
         let (factors, set) = match variation {
@@ -142,6 +164,7 @@ fn plan(scene: &Scene) -> Vec<Planned> {
                 axis: axis.to_string(),
                 factor: f,
                 value: x,
+                realization: scene.realization,
                 name: format!("{}_{}", axis.rsplit('.').next().unwrap_or(axis), f),
                 scene: Scene::from_value(&v).map_err(|e| e.to_string()),
                 note: String::new(),
@@ -151,22 +174,59 @@ fn plan(scene: &Scene) -> Vec<Planned> {
     out
 }
 
+/// `scene` on the grain structure of `seed`, `realization`.
+fn on_structure(scene: &Scene, seed: u64, realization: u64) -> Result<Scene, String> {
+    let mut v = scene.to_value();
+    v["seed"] = seed.into();
+    v["realization"] = realization.into();
+    Scene::from_value(&v).map_err(|e| e.to_string())
+}
+
 /// Run `study`.
 pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.scene)?;
     check_outputs(&scene)?;
-    let mut planned = plan(&scene);
+    if args.realizations == 0 {
+        return Err(CliError::BadInput(
+            "--realizations: must be at least 1".into(),
+        ));
+    }
+    let mut setups = plan(&scene, args.only_compare);
     for (i, path) in args.compare.iter().enumerate() {
         let other = load_scene(path)?;
         check_outputs(&other)?;
-        planned.push(Planned {
+        setups.push(Planned {
             axis: COMPARE.into(),
             factor: 1.0,
             value: 0.0,
+            realization: scene.realization,
             name: format!("compare_{i}"),
-            scene: Ok(other),
+            // On the reference's grain structures, whatever seed the file names.
+            scene: on_structure(&other, scene.seed, scene.realization),
             note: path.display().to_string(),
         });
+    }
+    // Every set-up on every realization, set-up by set-up (the slow reference runs first).
+    let mut planned = Vec::new();
+    for p in setups {
+        for k in 0..args.realizations {
+            let realization = scene.realization + k;
+            planned.push(Planned {
+                axis: p.axis.clone(),
+                name: if args.realizations == 1 {
+                    p.name.clone()
+                } else {
+                    format!("{}_r{realization}", p.name)
+                },
+                scene: p
+                    .scene
+                    .clone()
+                    .and_then(|s| on_structure(&s, scene.seed, realization)),
+                realization,
+                note: p.note.clone(),
+                ..p
+            });
+        }
     }
     init_logging(false);
     if args.threads == 0 || args.jobs == 0 {
@@ -187,6 +247,7 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
             axis: p.axis.clone(),
             factor: p.factor,
             value: p.value,
+            realization: p.realization,
             summary,
             note,
         };
@@ -213,14 +274,19 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
     if let Some(e) = write_error.into_inner().unwrap() {
         return Err(CliError::Failed(e));
     }
-    let reference = rows[0]
-        .summary
-        .clone()
-        .ok_or_else(|| CliError::Failed(format!("the reference run failed: {}", rows[0].note)))?;
-    fs::write(args.out.join("study.csv"), study_csv(&rows, &reference)).map_err(failed)?;
-    let md = study_markdown(&rows, &reference);
+    if let Some(r) = rows
+        .iter()
+        .find(|r| r.axis == REFERENCE && r.summary.is_none())
+    {
+        return Err(CliError::Failed(format!(
+            "the reference run of realization {} failed: {}",
+            r.realization, r.note
+        )));
+    }
+    fs::write(args.out.join("study.csv"), study_csv(&rows)).map_err(failed)?;
+    let md = study_markdown(&rows);
     fs::write(args.out.join("study.md"), &md).map_err(failed)?;
-    fs::write(args.out.join("study.svg"), study_svg(&rows, &reference)).map_err(failed)?;
+    fs::write(args.out.join("study.svg"), study_svg(&rows)).map_err(failed)?;
     print!("{md}");
     Ok(())
 }
@@ -298,34 +364,76 @@ pub(crate) fn at_peak(s: &Summary) -> (f64, f64) {
     }
 }
 
-/// Errors of a run against the reference: relative in E, peak, cracks at the stop and cracks at
-/// the peak; absolute in the grain-boundary fraction of the cracks at the peak.
-fn errors(s: &Summary, r: &Summary) -> [f64; 5] {
-    let e = |x: &Summary| x.youngs_modulus_gpa.unwrap_or(f64::NAN);
+/// Signed relative error (a − b)/b (0 when both are 0; NaN when either is missing).
+pub fn signed_err(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        if a == 0.0 { 0.0 } else { f64::INFINITY }
+    } else {
+        (a - b) / b
+    }
+}
+
+/// Names of the errors [`errors`] returns, in order.
+pub const ERRORS: [&str; 7] = [
+    "Young's modulus",
+    "peak stress",
+    "cracks at the stop",
+    "cracks at the peak",
+    "boundary share at the peak",
+    "crack initiation",
+    "crack damage",
+];
+
+/// Errors of a run against the reference: signed relative in E, peak, cracks at the stop,
+/// cracks at the peak (index 3), absolute in the grain-boundary fraction of the cracks at the
+/// peak (4), signed relative in CI and CD (5, 6). NaN where either lacks the quantity.
+fn errors(s: &Summary, r: &Summary) -> [f64; 7] {
+    let opt = |x: Option<f64>| x.unwrap_or(f64::NAN);
     let (cs, fs) = at_peak(s);
     let (cr, fr) = at_peak(r);
     [
-        rel_err(e(s), e(r)),
-        rel_err(s.peak_stress_mpa, r.peak_stress_mpa),
-        rel_err(s.cracks.total as f64, r.cracks.total as f64),
-        rel_err(cs, cr),
+        signed_err(opt(s.youngs_modulus_gpa), opt(r.youngs_modulus_gpa)),
+        signed_err(s.peak_stress_mpa, r.peak_stress_mpa),
+        signed_err(s.cracks.total as f64, r.cracks.total as f64),
+        signed_err(cs, cr),
         (fs - fr).abs(),
+        signed_err(opt(s.crack_initiation_mpa), opt(r.crack_initiation_mpa)),
+        signed_err(opt(s.crack_damage_mpa), opt(r.crack_damage_mpa)),
     ]
 }
 
+/// Element-steps of a run: (triangles + cohesive elements) × steps, a cost that does not depend
+/// on the machine.
+pub fn element_steps(s: &Summary) -> f64 {
+    (s.triangles + s.cohesive_elements) as f64 * s.steps as f64
+}
+
+/// The reference run of `realization` among `rows`.
+fn reference_of(rows: &[StudyRow], realization: u64) -> Option<&Summary> {
+    rows.iter()
+        .find(|r| r.axis == REFERENCE && r.realization == realization)?
+        .summary
+        .as_ref()
+}
+
+/// A row's summary and its errors against the reference of its realization.
+fn with_errors<'a>(rows: &'a [StudyRow], r: &'a StudyRow) -> Option<(&'a Summary, [f64; 7])> {
+    let s = r.summary.as_ref()?;
+    Some((s, errors(s, reference_of(rows, r.realization)?)))
+}
+
 /// `study.csv`: one line per run.
-pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
+pub fn study_csv(rows: &[StudyRow]) -> String {
     let mut out = String::from(
-        "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,cracks_at_peak,boundary_fraction_at_peak,err_cracks_at_peak,abs_err_boundary_fraction_at_peak,note\n",
+        "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,cracks_at_peak,boundary_fraction_at_peak,err_cracks_at_peak,abs_err_boundary_fraction_at_peak,realization,element_steps,err_crack_initiation,err_crack_damage,note\n",
     );
     for r in rows {
-        match &r.summary {
-            Some(s) => {
-                let e = errors(s, reference);
+        match with_errors(rows, r) {
+            Some((s, e)) => {
                 let (cp, fp) = at_peak(s);
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
                     r.axis,
                     r.factor,
                     r.value,
@@ -340,16 +448,21 @@ pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
                     cp,
                     fp,
                     e[3],
-                    e[4]
+                    e[4],
+                    r.realization,
+                    element_steps(s),
+                    e[5],
+                    e[6]
                 );
             }
             None => {
                 let _ = writeln!(
                     out,
-                    "{},{},{},,,,,,,,,,,,,\"{}\"",
+                    "{},{},{},,,,,,,,,,,,,{},,,,\"{}\"",
                     r.axis,
                     r.factor,
                     r.value,
+                    r.realization,
                     r.note.replace('"', "'")
                 );
             }
@@ -358,69 +471,208 @@ pub fn study_csv(rows: &[StudyRow], reference: &Summary) -> String {
     out
 }
 
-/// The table as Markdown.
-pub fn study_markdown(rows: &[StudyRow], reference: &Summary) -> String {
-    let mut out = String::from(
-        "| knob | factor | value | wall s | speed-up | E GPa | err E % | peak MPa | err peak % | cracks | err cracks % | at peak | err % | boundary share at peak | err (points) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
+/// One set-up's runs over the realizations, summarised.
+#[derive(Debug, Clone)]
+pub struct SetupStats {
+    /// Its first row (axis, factor, value, note).
+    pub row: StudyRow,
+    /// Runs with a result, and runs in all.
+    pub ok: usize,
+    /// Runs in all.
+    pub runs: usize,
+    /// Mean element-steps of its runs.
+    pub element_steps: f64,
+    /// Median wall time of its runs, s.
+    pub wall_s: f64,
+    /// Mean steps.
+    pub steps: f64,
+    /// Per error of [`ERRORS`]: mean (signed), rms and largest magnitude over the runs that
+    /// have it (NaN when none does).
+    pub mean: [f64; 7],
+    /// See `mean`.
+    pub rms: [f64; 7],
+    /// See `mean`.
+    pub max: [f64; 7],
+    /// No other set-up is at most as costly and at most as wrong in peak and in cracks at the
+    /// peak (rms), and better in one of them.
+    pub on_front: bool,
+}
+
+/// The set-ups of `rows` in order of first appearance, each summarised over its realizations.
+pub fn setup_stats(rows: &[StudyRow]) -> Vec<SetupStats> {
+    let mut out: Vec<SetupStats> = Vec::new();
+    let mut firsts: Vec<&StudyRow> = Vec::new();
     for r in rows {
-        match &r.summary {
-            Some(s) => {
-                let e = errors(s, reference);
-                let knob = if r.axis == COMPARE {
-                    format!("{COMPARE}: {}", r.note)
-                } else {
-                    r.axis.clone()
-                };
-                let (cp, fp) = at_peak(s);
-                let _ = writeln!(
-                    out,
-                    "| {} | {} | {:.4} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {:.1} | {} | {:.1} | {:.1} % | {:.1} |",
-                    knob,
-                    r.factor,
-                    r.value,
-                    s.wall_s,
-                    reference.wall_s / s.wall_s,
-                    s.youngs_modulus_gpa.unwrap_or(f64::NAN),
-                    100.0 * e[0],
-                    s.peak_stress_mpa,
-                    100.0 * e[1],
-                    s.cracks.total,
-                    100.0 * e[2],
-                    cp,
-                    100.0 * e[3],
-                    100.0 * fp,
-                    100.0 * e[4]
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    out,
-                    "| {} | {} | {:.4} | – | – | – | – | – | – | – | – | – | – | – | {} |",
-                    r.axis, r.factor, r.value, r.note
-                );
+        if !firsts.iter().any(|f| f.same_setup(r)) {
+            firsts.push(r);
+        }
+    }
+    for first in firsts {
+        let group: Vec<&StudyRow> = rows.iter().filter(|r| r.same_setup(first)).collect();
+        let done: Vec<(&Summary, [f64; 7])> =
+            group.iter().filter_map(|r| with_errors(rows, r)).collect();
+        let mut walls: Vec<f64> = done.iter().map(|(s, _)| s.wall_s).collect();
+        walls.sort_by(f64::total_cmp);
+        let n = done.len().max(1) as f64;
+        let (mut mean, mut rms, mut max) = ([f64::NAN; 7], [f64::NAN; 7], [f64::NAN; 7]);
+        for k in 0..7 {
+            let v: Vec<f64> = done
+                .iter()
+                .map(|(_, e)| e[k])
+                .filter(|e| e.is_finite())
+                .collect();
+            if !v.is_empty() {
+                let m = v.len() as f64;
+                mean[k] = v.iter().sum::<f64>() / m;
+                rms[k] = (v.iter().map(|e| e * e).sum::<f64>() / m).sqrt();
+                max[k] = v.iter().fold(0.0, |a, e| a.max(e.abs()));
             }
         }
+        out.push(SetupStats {
+            row: first.clone(),
+            ok: done.len(),
+            runs: group.len(),
+            element_steps: done.iter().map(|(s, _)| element_steps(s)).sum::<f64>() / n,
+            wall_s: if walls.is_empty() {
+                f64::NAN
+            } else {
+                walls[walls.len() / 2]
+            },
+            steps: done.iter().map(|(s, _)| s.steps as f64).sum::<f64>() / n,
+            mean,
+            rms,
+            max,
+            on_front: false,
+        });
+    }
+    // The front over cost, peak error and crack error at the peak (rms; a missing one counts as
+    // infinitely wrong, so it decides nothing between set-ups that all lack it).
+    let key = |s: &SetupStats| {
+        [s.element_steps, s.rms[1], s.rms[3]].map(|v| if v.is_nan() { f64::INFINITY } else { v })
+    };
+    let complete: Vec<bool> = out.iter().map(|s| s.ok == s.runs && s.ok > 0).collect();
+    for i in 0..out.len() {
+        let ki = key(&out[i]);
+        out[i].on_front = complete[i]
+            && !(0..out.len()).any(|j| {
+                let kj = key(&out[j]);
+                j != i
+                    && complete[j]
+                    && kj.iter().zip(&ki).all(|(a, b)| a <= b)
+                    && kj.iter().zip(&ki).any(|(a, b)| a < b)
+            });
     }
     out
 }
 
-/// `study.svg`: three panels (E, peak, cracks at the peak), wall time (log x) against relative error (%).
-pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
+/// A set-up's name in the tables: the knob, or `compare: <scene>`.
+fn setup_name(r: &StudyRow) -> String {
+    if r.axis == COMPARE {
+        format!("{COMPARE}: {}", r.note)
+    } else {
+        r.axis.clone()
+    }
+}
+
+/// The table as Markdown: one line per set-up, its errors over the realizations.
+pub fn study_markdown(rows: &[StudyRow]) -> String {
+    let stats = setup_stats(rows);
+    let reference_work = stats
+        .iter()
+        .find(|s| s.row.axis == REFERENCE)
+        .map_or(f64::NAN, |s| s.element_steps);
+    let realizations = stats.iter().map(|s| s.runs).max().unwrap_or(0);
+    let mut out = format!(
+        "Errors against the reference of the same realization over {realizations} realization(s): \
+         mean (bias) and rms in %; the boundary share in percentage points; front: no other \
+         set-up is as cheap and as close in peak and in cracks at the peak.\n\n\
+         | set-up | factor | value | runs | steps | element-steps (1e9) | cheaper | wall s (median) | E mean % | peak mean % | peak rms % | peak max % | CI rms % | CD rms % | cracks at peak mean % | cracks at peak rms % | boundary share rms | front |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let pct = |v: f64| {
+        if v.is_finite() {
+            format!("{:+.2}", 100.0 * v)
+        } else {
+            "–".into()
+        }
+    };
+    let mag = |v: f64| {
+        if v.is_finite() {
+            format!("{:.2}", 100.0 * v)
+        } else {
+            "–".into()
+        }
+    };
+    for s in &stats {
+        if s.ok == 0 {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {:.4} | 0/{} | – | – | – | – | – | – | – | – | – | – | – | – | – | {} |",
+                setup_name(&s.row),
+                s.row.factor,
+                s.row.value,
+                s.runs,
+                s.row.note
+            );
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {:.4} | {}/{} | {:.0} | {:.3} | {:.2}× | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            setup_name(&s.row),
+            s.row.factor,
+            s.row.value,
+            s.ok,
+            s.runs,
+            s.steps,
+            s.element_steps / 1e9,
+            reference_work / s.element_steps,
+            s.wall_s,
+            pct(s.mean[0]),
+            pct(s.mean[1]),
+            mag(s.rms[1]),
+            mag(s.max[1]),
+            mag(s.rms[5]),
+            mag(s.rms[6]),
+            pct(s.mean[3]),
+            mag(s.rms[3]),
+            mag(s.rms[4]),
+            if s.on_front { "yes" } else { "" }
+        );
+    }
+    out
+}
+
+/// Short label of a compare set-up in the plot: its scene file's stem.
+fn compare_label(r: &StudyRow) -> String {
+    std::path::Path::new(&r.note)
+        .file_stem()
+        .map_or_else(|| r.note.clone(), |s| s.to_string_lossy().into_owned())
+}
+
+/// `study.svg`: three panels (E, peak, cracks at the peak), the rms error over the
+/// realizations (%) of each set-up against its cost in element-steps (log x); compare set-ups
+/// are labelled with their scene's name, set-ups on the front drawn with a ring.
+pub fn study_svg(rows: &[StudyRow]) -> String {
     const COLOURS: [&str; AXES.len() + 2] = [
         "#111111", "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2",
     ];
-    let pts: Vec<(usize, f64, [f64; 3])> = rows
+    let stats = setup_stats(rows);
+    let pts: Vec<(usize, f64, [f64; 3], &SetupStats)> = stats
         .iter()
-        .filter_map(|r| {
-            let s = r.summary.as_ref()?;
-            let axis = match r.axis.as_str() {
-                "reference" => 0,
+        .filter(|s| s.ok > 0)
+        .map(|s| {
+            let axis = match s.row.axis.as_str() {
+                REFERENCE => 0,
                 COMPARE => AXES.len() + 1,
                 a => 1 + AXES.iter().position(|(x, _)| *x == a).unwrap_or(0),
             };
-            let e = errors(s, reference);
-            Some((axis, s.wall_s.max(1e-3), [e[0], e[1], e[3]]))
+            (
+                axis,
+                (s.element_steps / 1e9).max(1e-6),
+                [s.rms[0], s.rms[1], s.rms[3]],
+                s,
+            )
         })
         .collect();
     let (w, h, pad) = (300.0, 240.0, 50.0);
@@ -455,7 +707,7 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
         let emax = (emax * 1.1).ceil();
         let _ = writeln!(
             out,
-            "<rect x=\"{x0}\" y=\"{pad}\" width=\"{w}\" height=\"{h}\" fill=\"none\" stroke=\"#555555\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">relative error in {name} (%) vs wall time (s)</text>",
+            "<rect x=\"{x0}\" y=\"{pad}\" width=\"{w}\" height=\"{h}\" fill=\"none\" stroke=\"#555555\"/>\n<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">rms error in {name} (%) vs element-steps (1e9)</text>",
             x0 + 0.5 * w,
             pad - 8.0
         );
@@ -477,7 +729,7 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
             );
             d += 1.0;
         }
-        for (axis, t, e) in &pts {
+        for (axis, t, e, s) in &pts {
             let x = x0 + (t.log10() - tmin) / (tmax - tmin) * w;
             let ev = if e[k].is_finite() { 100.0 * e[k] } else { emax };
             let y = pad + h - (ev / emax).min(1.0) * h;
@@ -486,12 +738,27 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
                 "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{}\"/>",
                 COLOURS[*axis]
             );
+            if s.on_front {
+                let _ = writeln!(
+                    out,
+                    "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"7\" fill=\"none\" stroke=\"#111111\"/>"
+                );
+            }
+            if s.row.axis == COMPARE {
+                let _ = writeln!(
+                    out,
+                    "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"9\">{}</text>",
+                    x + 6.0,
+                    y - 5.0,
+                    compare_label(&s.row)
+                );
+            }
         }
     }
     let lx = pad + 3.0 * (w + pad);
     let names = std::iter::once("reference")
         .chain(AXES.iter().map(|(a, _)| *a))
-        .chain(std::iter::once("compare (defaults)"));
+        .chain(std::iter::once("compare (labelled)"));
     for (i, n) in names.enumerate() {
         let y = pad + 14.0 + 18.0 * i as f64;
         let _ = writeln!(
@@ -502,6 +769,13 @@ pub fn study_svg(rows: &[StudyRow], reference: &Summary) -> String {
             lx + 8.0
         );
     }
+    let y = pad + 14.0 + 18.0 * (AXES.len() + 2) as f64;
+    let _ = writeln!(
+        out,
+        "<circle cx=\"{lx}\" cy=\"{:.1}\" r=\"7\" fill=\"none\" stroke=\"#111111\"/><text x=\"{}\" y=\"{y:.1}\">on the front</text>",
+        y - 4.0,
+        lx + 8.0
+    );
     out.push_str("</svg>\n");
     out
 }
@@ -528,67 +802,139 @@ mod tests {
         serde_json::from_value(v).unwrap()
     }
 
+    /// A reference-like run: 100 steps (the others have 10), so it is the dearest.
+    fn slow(mut s: Summary) -> Summary {
+        s.steps = 100;
+        s
+    }
+
+    fn row(axis: &str, factor: f64, realization: u64, summary: Option<Summary>) -> StudyRow {
+        StudyRow {
+            axis: axis.into(),
+            factor,
+            value: factor,
+            realization,
+            summary,
+            note: String::new(),
+        }
+    }
+
     #[test]
-    fn relative_errors_against_the_reference() {
-        assert_eq!(rel_err(110.0, 100.0), 0.1);
-        assert_eq!(rel_err(0.0, 0.0), 0.0);
-        assert!(rel_err(1.0, 0.0).is_infinite());
-        let r = summary(70.0, 200.0, 100, 10.0);
+    fn errors_against_the_reference_of_each_realization() {
+        assert_eq!(signed_err(110.0, 100.0), 0.1);
+        assert_eq!(signed_err(90.0, 100.0), -0.1);
+        assert_eq!(signed_err(0.0, 0.0), 0.0);
+        assert!(signed_err(1.0, 0.0).is_infinite());
         let rows = vec![
+            row(
+                REFERENCE,
+                1.0,
+                0,
+                Some(slow(summary(70.0, 200.0, 100, 10.0))),
+            ),
+            row(
+                REFERENCE,
+                1.0,
+                1,
+                Some(slow(summary(70.0, 100.0, 100, 10.0))),
+            ),
+            row(
+                "numerics.mass_scaling",
+                4.0,
+                0,
+                Some(summary(63.0, 220.0, 150, 5.0)),
+            ),
+            // Against realization 1's own reference: −10 % in the peak.
+            row(
+                "numerics.mass_scaling",
+                4.0,
+                1,
+                Some(summary(63.0, 90.0, 50, 3.0)),
+            ),
             StudyRow {
-                axis: "reference".into(),
-                factor: 1.0,
-                value: 0.0,
-                summary: Some(r.clone()),
-                note: String::new(),
-            },
-            StudyRow {
-                axis: "numerics.mass_scaling".into(),
-                factor: 4.0,
-                value: 4.0,
-                summary: Some(summary(63.0, 220.0, 150, 5.0)),
-                note: String::new(),
-            },
-            StudyRow {
-                axis: "mesh.element_size_mm".into(),
-                factor: 2.0,
-                value: 1.0,
-                summary: None,
                 note: "skipped: too coarse".into(),
+                ..row("mesh.element_size_mm", 2.0, 0, None)
             },
         ];
-        let csv = study_csv(&rows, &r);
-        let line = csv.lines().nth(2).unwrap();
-        let f: Vec<&str> = line.split(',').collect();
-        assert_eq!(f[0], "numerics.mass_scaling");
-        assert!(
-            (f[8].parse::<f64>().unwrap() - 0.1).abs() < 1e-12,
-            "E error"
-        );
-        assert!(
-            (f[9].parse::<f64>().unwrap() - 0.1).abs() < 1e-12,
-            "peak error"
-        );
-        assert!(
-            (f[10].parse::<f64>().unwrap() - 0.5).abs() < 1e-12,
-            "crack error"
-        );
-        assert!(csv.lines().nth(3).unwrap().contains("skipped"));
+        let csv = study_csv(&rows);
+        let field = |line: usize, col: usize| -> f64 {
+            csv.lines()
+                .nth(line)
+                .unwrap()
+                .split(',')
+                .nth(col)
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
         assert_eq!(
-            csv.lines().nth(3).unwrap().split(',').count(),
+            csv.lines().nth(3).unwrap().split(',').next(),
+            Some("numerics.mass_scaling")
+        );
+        assert!((field(3, 8) + 0.1).abs() < 1e-12, "E error");
+        assert!((field(3, 9) - 0.1).abs() < 1e-12, "peak error");
+        assert!((field(3, 10) - 0.5).abs() < 1e-12, "crack error");
+        assert!(
+            (field(4, 9) + 0.1).abs() < 1e-12,
+            "peak error against realization 1's reference"
+        );
+        assert_eq!(field(4, 15), 1.0, "realization column");
+        assert_eq!(
+            field(4, 16),
+            2.0 * 10.0,
+            "element-steps: 2 elements × 10 steps"
+        );
+        assert!(csv.lines().nth(5).unwrap().contains("skipped"));
+        assert_eq!(
+            csv.lines().nth(5).unwrap().split(',').count(),
             csv.lines().next().unwrap().split(',').count(),
             "a skipped row has every column"
         );
-        let md = study_markdown(&rows, &r);
+
+        let stats = setup_stats(&rows);
+        assert_eq!(stats.len(), 3, "reference, mass scaling, element size");
+        let ms = &stats[1];
+        assert_eq!((ms.ok, ms.runs), (2, 2));
+        assert!(ms.mean[1].abs() < 1e-12, "+10 % and −10 %: no bias");
+        assert!((ms.rms[1] - 0.1).abs() < 1e-12 && (ms.max[1] - 0.1).abs() < 1e-12);
+        assert_eq!(ms.wall_s, 5.0, "median of 3 s and 5 s (upper)");
+        assert!(stats[0].on_front, "the reference has no error");
+        assert!(ms.on_front, "ten times cheaper than the reference");
+        assert!(!stats[2].on_front, "no result, not on the front");
+
+        let md = study_markdown(&rows);
+        assert!(md.contains("over 2 realization(s)"), "{md}");
         assert!(
-            md.contains("| numerics.mass_scaling | 4 | 4.0000 | 5.0 | 2.00 |"),
+            md.contains("| numerics.mass_scaling | 4 | 4.0000 | 2/2 | 10 | 0.000 | 10.00× | 5.0 | -10.00 | +0.00 | 10.00 | 10.00 |"),
             "{md}"
         );
-        let svg = study_svg(&rows, &r);
+        assert!(
+            md.contains("| 0/1 |") && md.contains("skipped: too coarse"),
+            "{md}"
+        );
+        let svg = study_svg(&rows);
         assert_eq!(
             svg.matches("<circle").count(),
-            2 * 3 + AXES.len() + 2,
-            "two runs × three panels + legend"
+            2 * 3 + 2 * 3 + AXES.len() + 3,
+            "two set-ups × three panels, each ringed (both on the front), + legend"
         );
+    }
+
+    #[test]
+    fn a_cheaper_and_closer_set_up_pushes_another_off_the_front() {
+        let rows = vec![
+            row(
+                REFERENCE,
+                1.0,
+                0,
+                Some(slow(summary(70.0, 200.0, 100, 100.0))),
+            ),
+            row("a", 1.0, 0, Some(summary(70.0, 210.0, 110, 5.0))),
+            // Dearer and further off than "a" in the peak: dominated.
+            row("b", 1.0, 0, Some(summary(70.0, 220.0, 110, 20.0))),
+        ];
+        let s = setup_stats(&rows);
+        assert!(s[1].on_front);
+        assert!(!s[2].on_front);
     }
 }

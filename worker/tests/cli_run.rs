@@ -333,3 +333,100 @@ fn study_sweeps_the_knobs_against_the_reference_run() {
     );
     assert_eq!(stamp("reference/summary.json"), before);
 }
+
+#[test]
+fn a_study_over_realizations_compares_on_the_references_grain_structures() {
+    let dir = tempfile::tempdir().unwrap();
+    let elastic = |v: &mut serde_json::Value| {
+        v["test"]["kind"] = "elastic".into();
+        v["loading"]["max_axial_strain"] = 1e-4.into();
+    };
+    let reference = dir.path().join("reference.json");
+    std::fs::write(
+        &reference,
+        small(|v| {
+            elastic(v);
+            v["seed"] = 5.into();
+            v["realization"] = 2.into();
+        }),
+    )
+    .unwrap();
+    // A coarser set-up whose file names another seed: it must run on the reference's.
+    let coarse = dir.path().join("coarse.json");
+    std::fs::write(
+        &coarse,
+        small(|v| {
+            elastic(v);
+            v["seed"] = 99.into();
+            v["loading"]["platen_velocity_m_s"] = 0.5.into();
+        }),
+    )
+    .unwrap();
+    let out = dir.path().join("front");
+    let study = |extra: &[&str]| {
+        Command::new(BIN)
+            .arg("study")
+            .arg(&reference)
+            .arg("--out")
+            .arg(&out)
+            .args(["--only-compare", "--jobs", "2", "--compare"])
+            .arg(&coarse)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = study(&["--realizations", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    // Header, then the reference and the compare scene on realizations 2 and 3: no knob variants.
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    for (name, realization) in [
+        ("reference_r2", 2),
+        ("reference_r3", 3),
+        ("compare_0_r2", 2),
+        ("compare_0_r3", 3),
+    ] {
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(name).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(s["seed"], 5, "{name}");
+        assert_eq!(s["realization"], realization, "{name}");
+    }
+    let md = std::fs::read_to_string(out.join("study.md")).unwrap();
+    assert!(md.contains("over 2 realization(s)"), "{md}");
+    assert!(
+        md.contains("| compare: ") && md.contains("coarse.json | 1 | 0.0000 | 2/2 |"),
+        "{md}"
+    );
+    // The realizations differ, so the references differ, and each compare run is measured
+    // against the reference of its own realization.
+    let peak = |name: &str| -> f64 {
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(name).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        s["peak_stress_mpa"].as_f64().unwrap()
+    };
+    let line = csv
+        .lines()
+        .find(|l| l.starts_with("compare,") && l.split(',').nth(15) == Some("3"))
+        .unwrap();
+    let err: f64 = line.split(',').nth(9).unwrap().parse().unwrap();
+    let expected = (peak("compare_0_r3") - peak("reference_r3")) / peak("reference_r3");
+    assert!(
+        (err - expected).abs() < 1e-12,
+        "{err} vs {expected}: {line}"
+    );
+    assert_ne!(peak("reference_r2"), peak("reference_r3"));
+
+    // No realizations at all is refused before anything runs.
+    let out_before = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let o = study(&["--realizations", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--realizations"));
+    assert_eq!(
+        std::fs::read_to_string(out.join("study.csv")).unwrap(),
+        out_before
+    );
+}

@@ -528,8 +528,11 @@ pub(crate) fn cohesive_chunk(
             } else {
                 ([0.0; 3], [1.0; 3])
             };
-            let pts = [0, 1, 2]
-                .map(|j| point_law(law, kc.k, o[j], s[j], (dmax_in[j], z_in[j]), fracture));
+            // Three calls spelled out: through `array::map` the compiler left the law as an
+            // out-of-line closure call per point (perf: 9 % of the granite UCS run).
+            let law_at =
+                |j: usize| point_law(law, kc.k, o[j], s[j], (dmax_in[j], z_in[j]), fracture);
+            let pts = [law_at(0), law_at(1), law_at(2)];
             if status[i] == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
                 // First step past a peak: start the history (no dissipation yet at the peak).
                 status[i] = SOFTENING;
@@ -611,7 +614,11 @@ pub(crate) fn cohesive_chunk(
                 let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
                 sums.stored += kc.ht * stored;
             }
-            let t = pts.map(|p| (p.sigma, p.tau));
+            let t = [
+                (pts[0].sigma, pts[0].tau),
+                (pts[1].sigma, pts[1].tau),
+                (pts[2].sigma, pts[2].tau),
+            ];
             force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
         }
         base += m;

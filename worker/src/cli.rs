@@ -124,6 +124,11 @@ pub struct StudyArgs {
     /// reference too slow to vary every knob from).
     #[arg(long)]
     pub only_compare: bool,
+    /// Run nothing: make the tables and the plot from the runs of the same scenes already in
+    /// DIR, whichever build made them (a missing run is listed as not run). For a new table
+    /// layout over old runs.
+    #[arg(long, conflicts_with = "resume")]
+    pub tables_only: bool,
 }
 
 /// Arguments of `run`.

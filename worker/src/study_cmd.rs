@@ -252,11 +252,13 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
             note,
         };
         let previous = match &p.scene {
+            Ok(s) if args.tables_only => summary_in(&out_dirs[i], s),
             Ok(s) if args.resume => previous_run(&out_dirs[i], s, build),
             _ => None,
         };
         match &p.scene {
             Err(e) => row(None, format!("skipped: {e}")),
+            Ok(_) if args.tables_only && previous.is_none() => row(None, "not run".into()),
             Ok(_) if previous.is_some() => {
                 tracing::info!(axis = p.axis.as_str(), factor = p.factor, "reused");
                 row(previous, p.note.clone())
@@ -317,6 +319,11 @@ pub(crate) fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) ->
     if fs::read_to_string(dir.join(BUILD_FILE)).ok()? != build {
         return None;
     }
+    summary_in(dir, scene)
+}
+
+/// The summary of a run of `scene` in `dir`, whichever build made it.
+fn summary_in(dir: &std::path::Path, scene: &Scene) -> Option<Summary> {
     let text = fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: Summary = serde_json::from_str(&text).ok()?;
     (summary.scene == scene.to_value()).then_some(summary)
@@ -729,6 +736,7 @@ pub fn study_svg(rows: &[StudyRow]) -> String {
             );
             d += 1.0;
         }
+        let mut labelled = 0;
         for (axis, t, e, s) in &pts {
             let x = x0 + (t.log10() - tmin) / (tmax - tmin) * w;
             let ev = if e[k].is_finite() { 100.0 * e[k] } else { emax };
@@ -745,22 +753,31 @@ pub fn study_svg(rows: &[StudyRow]) -> String {
                 );
             }
             if s.row.axis == COMPARE {
+                // Labels alternate above and below their points, so neighbours stay legible.
+                let dy = if labelled % 2 == 0 { -5.0 } else { 12.0 };
+                labelled += 1;
                 let _ = writeln!(
                     out,
                     "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"9\">{}</text>",
                     x + 6.0,
-                    y - 5.0,
+                    y + dy,
                     compare_label(&s.row)
                 );
             }
         }
     }
     let lx = pad + 3.0 * (w + pad);
+    // The legend names the kinds of set-up the plot shows.
     let names = std::iter::once("reference")
         .chain(AXES.iter().map(|(a, _)| *a))
         .chain(std::iter::once("compare (labelled)"));
+    let mut entries = 0;
     for (i, n) in names.enumerate() {
-        let y = pad + 14.0 + 18.0 * i as f64;
+        if !pts.iter().any(|p| p.0 == i) {
+            continue;
+        }
+        let y = pad + 14.0 + 18.0 * entries as f64;
+        entries += 1;
         let _ = writeln!(
             out,
             "<circle cx=\"{lx}\" cy=\"{:.1}\" r=\"4\" fill=\"{}\"/><text x=\"{}\" y=\"{y:.1}\">{n}</text>",
@@ -769,7 +786,7 @@ pub fn study_svg(rows: &[StudyRow]) -> String {
             lx + 8.0
         );
     }
-    let y = pad + 14.0 + 18.0 * (AXES.len() + 2) as f64;
+    let y = pad + 14.0 + 18.0 * entries as f64;
     let _ = writeln!(
         out,
         "<circle cx=\"{lx}\" cy=\"{:.1}\" r=\"7\" fill=\"none\" stroke=\"#111111\"/><text x=\"{}\" y=\"{y:.1}\">on the front</text>",
@@ -915,8 +932,8 @@ mod tests {
         let svg = study_svg(&rows);
         assert_eq!(
             svg.matches("<circle").count(),
-            2 * 3 + 2 * 3 + AXES.len() + 3,
-            "two set-ups × three panels, each ringed (both on the front), + legend"
+            2 * 3 + 2 * 3 + 2 + 1,
+            "two set-ups × three panels, each ringed (both on the front), + legend (the two kinds shown, the ring)"
         );
     }
 

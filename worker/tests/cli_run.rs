@@ -420,6 +420,33 @@ fn a_study_over_realizations_compares_on_the_references_grain_structures() {
     );
     assert_ne!(peak("reference_r2"), peak("reference_r3"));
 
+    // --tables-only re-tabulates the runs there, whichever build made them, running nothing.
+    std::fs::write(out.join("compare_0_r3/build.txt"), "another build\n").unwrap();
+    let summary_stamp = std::fs::metadata(out.join("compare_0_r3/summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    std::fs::remove_file(out.join("study.csv")).unwrap();
+    let o = study(&["--realizations", "2", "--tables-only"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("study.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::metadata(out.join("compare_0_r3/summary.json"))
+            .unwrap()
+            .modified()
+            .unwrap(),
+        summary_stamp
+    );
+    // A realization never run is listed as such; its missing reference is an error.
+    let o = study(&["--realizations", "3", "--tables-only"]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("realization 4"));
+
     // No realizations at all is refused before anything runs.
     let out_before = std::fs::read_to_string(out.join("study.csv")).unwrap();
     let o = study(&["--realizations", "0"]);

@@ -596,20 +596,14 @@ pub fn study_markdown(rows: &[StudyRow]) -> String {
          | set-up | factor | value | runs | steps | element-steps (1e9) | cheaper | wall s (median) | E mean % | peak mean % | peak rms % | peak max % | CI rms % | CD rms % | cracks at peak mean % | cracks at peak rms % | boundary share rms | front |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
-    let pct = |v: f64| {
-        if v.is_finite() {
-            format!("{:+.2}", 100.0 * v)
-        } else {
-            "–".into()
-        }
+    // A fraction in per cent, signed or not; a dash where no run had it.
+    let percent = |v: f64, signed: bool| match (v.is_finite(), signed) {
+        (false, _) => "–".to_string(),
+        (true, true) => format!("{:+.2}", 100.0 * v),
+        (true, false) => format!("{:.2}", 100.0 * v),
     };
-    let mag = |v: f64| {
-        if v.is_finite() {
-            format!("{:.2}", 100.0 * v)
-        } else {
-            "–".into()
-        }
-    };
+    let pct = |v: f64| percent(v, true);
+    let mag = |v: f64| percent(v, false);
     for s in &stats {
         if s.ok == 0 {
             let _ = writeln!(

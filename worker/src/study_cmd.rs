@@ -380,7 +380,7 @@ pub fn signed_err(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Names of the errors [`errors`] returns, in order.
+/// Names of the errors a run is measured by, in the order of `study.csv` and the statistics.
 pub const ERRORS: [&str; 7] = [
     "Young's modulus",
     "peak stress",

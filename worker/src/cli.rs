@@ -63,6 +63,10 @@ pub struct ConvergeArgs {
     /// Reuse runs this same build left in DIR (`DIR/h<size>_r<realization>/build.txt`).
     #[arg(long)]
     pub resume: bool,
+    /// Run nothing: make the tables and the plot from the runs of the same scenes already in
+    /// DIR, whichever build made them (a missing run is listed as not run).
+    #[arg(long, conflicts_with = "resume")]
+    pub tables_only: bool,
 }
 
 /// Arguments of `soak`.

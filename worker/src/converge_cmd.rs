@@ -17,7 +17,8 @@
 //! (peak stress against element size: every realization and the mean with its interval) and each
 //! run's result files in `DIR/h<size>_r<realization>/`. Every level's scene is checked before
 //! anything runs: a size the scene rules reject is an error naming it. `--resume` reuses runs
-//! this same build left there (`build.txt`), as `study` does.
+//! this same build left there (`build.txt`), as `study` does; `--tables-only` runs nothing and
+//! tabulates the runs there whichever build made them.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -32,7 +33,7 @@ use crate::CliError;
 use crate::batch::run_parallel;
 use crate::cli::ConvergeArgs;
 use crate::run_cmd::{check_outputs, init_logging, load_scene};
-use crate::study_cmd::{at_peak, build_id, previous_run, run_and_write};
+use crate::study_cmd::{at_peak, build_id, previous_run, run_and_write, summary_in};
 
 /// Reads one quantity from a summary.
 pub type Reader = fn(&Summary) -> f64;
@@ -186,6 +187,12 @@ pub fn run(args: &ConvergeArgs) -> Result<(), CliError> {
             summary,
             note,
         };
+        if args.tables_only {
+            return match summary_in(&dirs[i], s) {
+                Some(previous) => row(Some(previous), String::new()),
+                None => row(None, "not run".into()),
+            };
+        }
         if args.resume
             && let Some(previous) = previous_run(&dirs[i], s, build)
         {

@@ -323,7 +323,7 @@ pub(crate) fn previous_run(dir: &std::path::Path, scene: &Scene, build: &str) ->
 }
 
 /// The summary of a run of `scene` in `dir`, whichever build made it.
-fn summary_in(dir: &std::path::Path, scene: &Scene) -> Option<Summary> {
+pub(crate) fn summary_in(dir: &std::path::Path, scene: &Scene) -> Option<Summary> {
     let text = fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: Summary = serde_json::from_str(&text).ok()?;
     (summary.scene == scene.to_value()).then_some(summary)

@@ -73,6 +73,17 @@ fn a_small_study_runs_every_level_and_realization_and_resumes() {
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(again, stdout);
     assert_eq!(stderr.matches("reused").count(), 6, "{stderr}");
+    // --tables-only: the same tables from runs another build made, nothing run.
+    for entry in std::fs::read_dir(&out).unwrap().flatten() {
+        let build = entry.path().join("build.txt");
+        if build.exists() {
+            std::fs::write(&build, "another build\n").unwrap();
+        }
+    }
+    let (code, again, stderr) = converge(&out, &["--tables-only"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(again, stdout);
+    assert!(!stderr.contains("convergence run"), "{stderr}");
 }
 
 #[test]

@@ -429,7 +429,16 @@ fn with_errors<'a>(rows: &'a [StudyRow], r: &'a StudyRow) -> Option<(&'a Summary
     Some((s, errors(s, reference_of(rows, r.realization)?)))
 }
 
-/// `study.csv`: one line per run.
+/// A note as a CSV field: quoted (its quotes made single), empty when there is none.
+fn csv_note(note: &str) -> String {
+    if note.is_empty() {
+        String::new()
+    } else {
+        format!("\"{}\"", note.replace('"', "'"))
+    }
+}
+
+/// `study.csv`: one line per run (a compare run's note names its scene).
 pub fn study_csv(rows: &[StudyRow]) -> String {
     let mut out = String::from(
         "axis,factor,value,wall_s,steps,youngs_modulus_gpa,peak_stress_mpa,cracks,err_youngs_modulus,err_peak_stress,err_cracks,cracks_at_peak,boundary_fraction_at_peak,err_cracks_at_peak,abs_err_boundary_fraction_at_peak,realization,element_steps,err_crack_initiation,err_crack_damage,note\n",
@@ -440,7 +449,7 @@ pub fn study_csv(rows: &[StudyRow]) -> String {
                 let (cp, fp) = at_peak(s);
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     r.axis,
                     r.factor,
                     r.value,
@@ -459,18 +468,19 @@ pub fn study_csv(rows: &[StudyRow]) -> String {
                     r.realization,
                     element_steps(s),
                     e[5],
-                    e[6]
+                    e[6],
+                    csv_note(&r.note)
                 );
             }
             None => {
                 let _ = writeln!(
                     out,
-                    "{},{},{},,,,,,,,,,,,,{},,,,\"{}\"",
+                    "{},{},{},,,,,,,,,,,,,{},,,,{}",
                     r.axis,
                     r.factor,
                     r.value,
                     r.realization,
-                    r.note.replace('"', "'")
+                    csv_note(&r.note)
                 );
             }
         }

@@ -418,6 +418,10 @@ fn a_study_over_realizations_compares_on_the_references_grain_structures() {
         (err - expected).abs() < 1e-12,
         "{err} vs {expected}: {line}"
     );
+    assert!(
+        line.ends_with("coarse.json\""),
+        "a compare run names its scene: {line}"
+    );
     assert_ne!(peak("reference_r2"), peak("reference_r3"));
 
     // --tables-only re-tabulates the runs there, whichever build made them, running nothing.

@@ -33,7 +33,7 @@ use crate::CliError;
 use crate::batch::run_parallel;
 use crate::cli::ConvergeArgs;
 use crate::run_cmd::{check_outputs, init_logging, load_scene};
-use crate::study_cmd::{at_peak, build_id, previous_run, run_and_write, summary_in};
+use crate::study_cmd::{at_peak, build_id, element_steps, previous_run, run_and_write, summary_in};
 
 /// Reads one quantity from a summary.
 pub type Reader = fn(&Summary) -> f64;
@@ -233,11 +233,13 @@ pub fn converge_csv(rows: &[ConvergeRow]) -> String {
                 for (_, _, get) in QUANTITIES {
                     let _ = write!(out, ",{}", get(s));
                 }
-                let element_steps = (s.triangles + s.cohesive_elements) * s.steps;
                 let _ = writeln!(
                     out,
-                    ",{},{element_steps},{},{},",
-                    s.steps, s.wall_s, s.max_balance_error
+                    ",{},{},{},{},",
+                    s.steps,
+                    element_steps(s),
+                    s.wall_s,
+                    s.max_balance_error
                 );
             }
             None => {
@@ -311,7 +313,7 @@ pub fn converge_markdown(rows: &[ConvergeRow], sizes: &[f64], ratio: f64) -> Str
             "| {h:.3} | {} | {:.0} | {:.0} | {:.1} |",
             done.len(),
             mean(&|s| s.steps as f64),
-            mean(&|s| 1e-6 * ((s.triangles + s.cohesive_elements) * s.steps) as f64),
+            mean(&|s| 1e-6 * element_steps(s)),
             mean(&|s| s.wall_s),
         );
     }

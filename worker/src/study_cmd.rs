@@ -201,12 +201,12 @@ pub fn run(args: &StudyArgs) -> Result<(), CliError> {
             value: 0.0,
             realization: scene.realization,
             name: format!("compare_{i}"),
-            // On the reference's grain structures, whatever seed the file names.
-            scene: on_structure(&other, scene.seed, scene.realization),
+            scene: Ok(other),
             note: path.display().to_string(),
         });
     }
-    // Every set-up on every realization, set-up by set-up (the slow reference runs first).
+    // Every set-up on every realization, set-up by set-up (the slow reference runs first), on
+    // the reference's grain structures whatever seed a compare file names.
     let mut planned = Vec::new();
     for p in setups {
         for k in 0..args.realizations {

@@ -454,9 +454,16 @@ pub(crate) fn cohesive_chunk(
     want_energy: bool,
     contact_takes_compression: bool,
 ) -> CohesiveSums {
-    let mut sums = CohesiveSums::default();
-    // Next history in `soft` (joints and histories advance together).
-    let mut cursor = 0;
+    let mut slow = SlowPath {
+        soft,
+        cursor: 0,
+        arrivals,
+        loosened,
+        sums: CohesiveSums::default(),
+        fracture,
+        want_energy,
+        contact_takes_compression,
+    };
     // Blocks of joints: their mid-line lengths first, then one square root and division each in
     // a loop with no other work, so the long-latency operations of neighbouring joints overlap
     // (perf showed a fifth of this kernel waiting on one joint's sqrt → div chain).
@@ -482,7 +489,7 @@ pub(crate) fn cohesive_chunk(
                 if status[i] == JUST_BROKEN {
                     // Recorded by the solver last step; from now on it carries nothing.
                     status[i] = BROKEN;
-                    sums.retired += 1;
+                    slow.sums.retired += 1;
                 }
                 continue;
             }
@@ -512,118 +519,157 @@ pub(crate) fn cohesive_chunk(
                 force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
                 continue;
             }
-            let was_elastic = status[i] == ELASTIC;
-            let mut fresh = SofteningState::default();
-            let st = if was_elastic {
-                &mut fresh
-            } else {
-                while (soft.joint[cursor] as usize) < first + i {
-                    cursor += 1;
-                }
-                debug_assert_eq!(soft.joint[cursor] as usize, first + i);
-                &mut soft.state[cursor]
-            };
-            let (dmax_in, z_in) = if status[i] == SOFTENING {
-                (st.dmax, st.z)
-            } else {
-                ([0.0; 3], [1.0; 3])
-            };
-            // Three calls spelled out: through `array::map` the compiler left the law as an
-            // out-of-line closure call per point (perf: 9 % of the granite UCS run).
-            let law_at =
-                |j: usize| point_law(law, kc.k, o[j], s[j], (dmax_in[j], z_in[j]), fracture);
-            let pts = [law_at(0), law_at(1), law_at(2)];
-            if status[i] == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
-                // First step past a peak: start the history (no dissipation yet at the peak).
-                status[i] = SOFTENING;
-                *st = SofteningState::default();
-                for j in 0..3 {
-                    st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
-                    st.prev_psi_n[j] = pts[j].psi_n;
-                }
-            }
-            if status[i] == SOFTENING {
-                let held = st.dmax.iter().all(|&d| d < LOOSE_DAMAGE);
-                let mut dissipated = 0.0;
-                let mut broken_points = 0;
-                let mut ratio = 0.0;
-                for j in 0..3 {
-                    let p = &pts[j];
-                    let [o0, s0, sig0, tau0, psi0] = st.prev[j];
-                    let work =
-                        0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
-                    dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
-                    // The same dissipation split into its opening and sliding parts.
-                    let work_n = 0.5 * (sig0 + p.sigma) * (o[j] - o0);
-                    let d_psi_n = p.psi_n - st.prev_psi_n[j];
-                    let d_psi_s = (p.psi - p.psi_n) - (psi0 - st.prev_psi_n[j]);
-                    st.work[0] += WEIGHTS[j] * (work_n - d_psi_n);
-                    st.work[1] += WEIGHTS[j] * (work - work_n - d_psi_s);
-                    st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
-                    st.prev_psi_n[j] = p.psi_n;
-                    st.dmax[j] = p.dmax;
-                    st.z[j] = p.z;
-                    st.opened |= p.d_i > 0.0;
-                    st.slid |= p.d_ii > 0.0;
-                    if p.dmax >= 1.0 {
-                        broken_points += 1;
-                        let d = (p.d_i * p.d_i + p.d_ii * p.d_ii).sqrt();
-                        if d > 0.0 {
-                            ratio += p.d_ii / d;
-                        }
-                    }
-                }
-                sums.dissipated += kc.ht * dissipated;
-                if held && st.dmax.iter().any(|&d| d >= LOOSE_DAMAGE) {
-                    loosened.push((first + i) as u32);
-                }
-                if broken_points >= 2 {
-                    // The elastic energy the joint still holds is released with it, except
-                    // the compression of closed points when contact takes that overlap over:
-                    // contact then stores it (releasing it too would count it twice).
-                    let kept = |j: usize| contact_takes_compression && o[j] < 0.0;
-                    let stored_n: f64 = (0..3)
-                        .map(|j| {
-                            if kept(j) {
-                                0.0
-                            } else {
-                                WEIGHTS[j] * pts[j].psi_n
-                            }
-                        })
-                        .sum();
-                    let stored_s: f64 = (0..3)
-                        .map(|j| WEIGHTS[j] * (pts[j].psi - pts[j].psi_n))
-                        .sum();
-                    sums.dissipated += kc.ht * (stored_n + stored_s);
-                    st.work[0] += stored_n;
-                    st.work[1] += stored_s;
-                    st.mode_ii_ratio = ratio / broken_points as f64;
-                    status[i] = JUST_BROKEN;
-                    sums.newly_broken += 1;
-                    force[i] = [0.0; 8];
-                    if was_elastic {
-                        arrivals.push(((first + i) as u32, fresh));
-                    }
-                    continue;
-                }
-            }
-            if was_elastic && status[i] == SOFTENING {
-                arrivals.push(((first + i) as u32, fresh));
-            }
-            if want_energy {
-                let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
-                sums.stored += kc.ht * stored;
-            }
-            let t = [
-                (pts[0].sigma, pts[0].tau),
-                (pts[1].sigma, pts[1].tau),
-                (pts[2].sigma, pts[2].tau),
-            ];
-            force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
+            force[i] = slow.joint(
+                first + i,
+                kc,
+                law,
+                &mut status[i],
+                (&o, &s),
+                ((nx, ny), (ex, ey)),
+            );
         }
         base += m;
     }
-    sums
+    slow.sums
+}
+/// The state the slow path of [`cohesive_chunk`] updates besides the joint itself.
+struct SlowPath<'a, 'p> {
+    /// The chunk's softening histories.
+    soft: PoolChunk<'p>,
+    /// Next history in `soft` (joints and histories advance together).
+    cursor: usize,
+    arrivals: &'a mut Vec<(u32, SofteningState)>,
+    loosened: &'a mut Vec<u32>,
+    sums: CohesiveSums,
+    fracture: bool,
+    want_energy: bool,
+    contact_takes_compression: bool,
+}
+
+impl SlowPath<'_, '_> {
+    /// The full law at joint `joint` (global index) with status `status`, openings and slips
+    /// `(o, s)` and the mid-line frame `(n, e)`: damage, history, dissipation and breakage;
+    /// returns the joint's nodal forces (zero once it breaks). Kept out of line: inlined into
+    /// the kernel's loop, its many live values made the compiler spill the registers of the
+    /// pre-peak path, which nearly every joint of an intact specimen takes.
+    #[inline(never)]
+    fn joint(
+        &mut self,
+        joint: usize,
+        kc: &CohesiveConst,
+        law: &LawConst,
+        status: &mut u8,
+        (o, s): (&[f64; 3], &[f64; 3]),
+        ((nx, ny), (ex, ey)): ((f64, f64), (f64, f64)),
+    ) -> [f64; 8] {
+        let was_elastic = *status == ELASTIC;
+        let mut fresh = SofteningState::default();
+        let st = if was_elastic {
+            &mut fresh
+        } else {
+            while (self.soft.joint[self.cursor] as usize) < joint {
+                self.cursor += 1;
+            }
+            debug_assert_eq!(self.soft.joint[self.cursor] as usize, joint);
+            &mut self.soft.state[self.cursor]
+        };
+        let (dmax_in, z_in) = if *status == SOFTENING {
+            (st.dmax, st.z)
+        } else {
+            ([0.0; 3], [1.0; 3])
+        };
+        // Three calls spelled out: through `array::map` the compiler left the law as an
+        // out-of-line closure call per point (perf: 9 % of the granite UCS run).
+        let law_at =
+            |j: usize| point_law(law, kc.k, o[j], s[j], (dmax_in[j], z_in[j]), self.fracture);
+        let pts = [law_at(0), law_at(1), law_at(2)];
+        if *status == ELASTIC && pts.iter().any(|p| p.dmax > 0.0) {
+            // First step past a peak: start the history (no dissipation yet at the peak).
+            *status = SOFTENING;
+            *st = SofteningState::default();
+            for j in 0..3 {
+                st.prev[j] = [o[j], s[j], pts[j].sigma, pts[j].tau, pts[j].psi];
+                st.prev_psi_n[j] = pts[j].psi_n;
+            }
+        }
+        if *status == SOFTENING {
+            let held = st.dmax.iter().all(|&d| d < LOOSE_DAMAGE);
+            let mut dissipated = 0.0;
+            let mut broken_points = 0;
+            let mut ratio = 0.0;
+            for j in 0..3 {
+                let p = &pts[j];
+                let [o0, s0, sig0, tau0, psi0] = st.prev[j];
+                let work =
+                    0.5 * (sig0 + p.sigma) * (o[j] - o0) + 0.5 * (tau0 + p.tau) * (s[j] - s0);
+                dissipated += WEIGHTS[j] * (work - (p.psi - psi0));
+                // The same dissipation split into its opening and sliding parts.
+                let work_n = 0.5 * (sig0 + p.sigma) * (o[j] - o0);
+                let d_psi_n = p.psi_n - st.prev_psi_n[j];
+                let d_psi_s = (p.psi - p.psi_n) - (psi0 - st.prev_psi_n[j]);
+                st.work[0] += WEIGHTS[j] * (work_n - d_psi_n);
+                st.work[1] += WEIGHTS[j] * (work - work_n - d_psi_s);
+                st.prev[j] = [o[j], s[j], p.sigma, p.tau, p.psi];
+                st.prev_psi_n[j] = p.psi_n;
+                st.dmax[j] = p.dmax;
+                st.z[j] = p.z;
+                st.opened |= p.d_i > 0.0;
+                st.slid |= p.d_ii > 0.0;
+                if p.dmax >= 1.0 {
+                    broken_points += 1;
+                    let d = (p.d_i * p.d_i + p.d_ii * p.d_ii).sqrt();
+                    if d > 0.0 {
+                        ratio += p.d_ii / d;
+                    }
+                }
+            }
+            self.sums.dissipated += kc.ht * dissipated;
+            if held && st.dmax.iter().any(|&d| d >= LOOSE_DAMAGE) {
+                self.loosened.push(joint as u32);
+            }
+            if broken_points >= 2 {
+                // The elastic energy the joint still holds is released with it, except
+                // the compression of closed points when contact takes that overlap over:
+                // contact then stores it (releasing it too would count it twice).
+                let kept = |j: usize| self.contact_takes_compression && o[j] < 0.0;
+                let stored_n: f64 = (0..3)
+                    .map(|j| {
+                        if kept(j) {
+                            0.0
+                        } else {
+                            WEIGHTS[j] * pts[j].psi_n
+                        }
+                    })
+                    .sum();
+                let stored_s: f64 = (0..3)
+                    .map(|j| WEIGHTS[j] * (pts[j].psi - pts[j].psi_n))
+                    .sum();
+                self.sums.dissipated += kc.ht * (stored_n + stored_s);
+                st.work[0] += stored_n;
+                st.work[1] += stored_s;
+                st.mode_ii_ratio = ratio / broken_points as f64;
+                *status = JUST_BROKEN;
+                self.sums.newly_broken += 1;
+                if was_elastic {
+                    self.arrivals.push((joint as u32, fresh));
+                }
+                return [0.0; 8];
+            }
+        }
+        if was_elastic && *status == SOFTENING {
+            self.arrivals.push((joint as u32, fresh));
+        }
+        if self.want_energy {
+            let stored: f64 = (0..3).map(|j| WEIGHTS[j] * pts[j].psi).sum();
+            self.sums.stored += kc.ht * stored;
+        }
+        let t = [
+            (pts[0].sigma, pts[0].tau),
+            (pts[1].sigma, pts[1].tau),
+            (pts[2].sigma, pts[2].tau),
+        ];
+        joint_forces(kc.ht, (nx, ny), (ex, ey), &t)
+    }
 }
 
 impl SofteningState {

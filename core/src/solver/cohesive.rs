@@ -532,15 +532,20 @@ pub(crate) fn cohesive_chunk(
     }
     slow.sums
 }
+
 /// The state the slow path of [`cohesive_chunk`] updates besides the joint itself.
 struct SlowPath<'a, 'p> {
     /// The chunk's softening histories.
     soft: PoolChunk<'p>,
     /// Next history in `soft` (joints and histories advance together).
     cursor: usize,
+    /// Joints that passed their peak this step, with their new histories, in joint order.
     arrivals: &'a mut Vec<(u32, SofteningState)>,
+    /// Joints whose damage reached [`LOOSE_DAMAGE`] this step.
     loosened: &'a mut Vec<u32>,
+    /// The chunk's sums so far.
     sums: CohesiveSums,
+    /// The flags of [`cohesive_chunk`].
     fracture: bool,
     want_energy: bool,
     contact_takes_compression: bool,

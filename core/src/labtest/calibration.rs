@@ -34,8 +34,8 @@
 //! numerics) are weaker than the proxy at (0.4, 1.6, 15°): UCS 168.5 and 145.0 MPa, BTS 6.07 and
 //! 7.78 MPa on realizations 0 and 1 (size effect and a finer mesh). Both strengths are close to
 //! linear in a common factor k on (s_t, s_c); UCS asked for k = 200 / 156.8 = 1.28 and BTS for
-//! 9.3 / 6.93 = 1.34, so k = 1.32 gave [`StrengthScaling::GRANITE`] = (0.528, 2.112, +15°),
-//! checked on realizations 0–9 of each scene:
+//! 9.3 / 6.93 = 1.34, so k = 1.32 gave (0.528, 2.112, +15°), the first shipped set, checked on
+//! realizations 0–9 of each scene (the disc then at 0.5 m/s):
 //!
 //! | model | n | E GPa | ν | UCS MPa (CoV) | n | BTS MPa (CoV) | UCS/BTS |
 //! |---|---|---|---|---|---|---|---|
@@ -50,6 +50,28 @@
 //! crack faces share a line, fixed in [`crate::contact::narrow::overlap_area`]. In the third
 //! every run ends at the post-peak drop. The conventional model with the same laws
 //! (`grains.model = "none"`) is compared in the README ("GBM against conventional FDEM").
+//!
+//! **Quasi-static re-fit.** That set matched the lab at the shipped numerics, but a lab test is
+//! quasi-static. Against a reference converged in mesh and in loading rate (README, "Speed
+//! against error": h = 0.416 mm, platens at 0.125 m/s; six realizations of seed 2) the shipped
+//! UCS scene read +6.1 % high and the disc at 0.5 m/s +23 %, nearly all of it loading rate; at
+//! 0.25 m/s the disc read +4.8 %. So the disc now loads at 0.25 m/s (its kinetic energy before
+//! the peak fell from up to 16 % of the work to under 5 %), and the strengths were re-fitted so
+//! that the *rock* matches the lab: the shipped runs aim at the lab means lifted by those
+//! measured biases, UCS 200 × 1.061 = 212.2 MPa and BTS 9.3 × 1.048 = 9.75 MPa. Batches of
+//! realizations 0–9 of seed 1 (UCS at 0.5 m/s, the disc at 0.25 m/s), mean ± sd:
+//!
+//! | s_t | s_c | UCS MPa | BTS MPa |
+//! |---|---|---|---|
+//! | 0.528 | 2.112 | 206.3 ± 12.0 | 7.90 ± 1.25 |
+//! | 0.715 | 2.112 | 207.7 ± 11.1 | 9.90 ± 1.41 |
+//! | **0.695** | **2.16** | **212.1 ± 11.2** | **9.70 ± 1.37** |
+//!
+//! At full size BTS is carried by s_t (≈ 10.7 MPa per unit) and hardly by s_c, UCS by s_c (the
+//! tensile step moved it by 7.7 MPa per unit of s_t), so one step of the linear model per
+//! factor landed both within 0.5 % of their aims: [`StrengthScaling::GRANITE`] =
+//! (0.695, 2.16, +15°). Every joint's brittleness is kept, as before. The last row is the shipped
+//! scenes (README, "Granite calibration").
 
 use crate::scene::{JointLaw, Scene};
 
@@ -65,10 +87,11 @@ pub struct StrengthScaling {
 }
 
 impl StrengthScaling {
-    /// The values chosen for the granite scenes (see the module docs and the report).
+    /// The values chosen for the granite scenes: the quasi-static re-fit (see the module docs
+    /// and the README, "Granite calibration").
     pub const GRANITE: StrengthScaling = StrengthScaling {
-        tensile: 0.528,
-        cohesion: 2.112,
+        tensile: 0.695,
+        cohesion: 2.16,
         friction_add_deg: 15.0,
     };
 
@@ -76,6 +99,8 @@ impl StrengthScaling {
     /// granite scenes × 0.858 in strength, the ratio of the GBM's UCS to the conventional
     /// model's with the GBM's laws (205.8 / 239.8 MPa, realizations 0–9 and 0–4). It gave a UCS
     /// of 207.7 ± 4.3 MPa over realizations 0–9 (README, "GBM against conventional FDEM").
+    /// Kept at the quasi-static re-fit of [`StrengthScaling::GRANITE`]: with the new laws it
+    /// gives 214.3 ± 4.4 MPa against the GBM's 212.1 ± 11.2 MPa, 1 % apart.
     pub const CONVENTIONAL: StrengthScaling = StrengthScaling {
         tensile: 0.858,
         cohesion: 0.858,
@@ -175,6 +200,30 @@ mod tests {
             s.grains.model = c.grains.model;
             (s.phases, s.boundaries) = (c.phases.clone(), c.boundaries.clone());
             assert_eq!(s, c);
+        }
+    }
+
+    #[test]
+    fn every_granite_set_up_carries_the_shipped_laws() {
+        // The study's references, the front's set-ups and the small CI specimen vary numerics,
+        // mesh, size or loading, never the rock: a re-fit of the shipped scenes must reach them.
+        let shipped = scene(include_str!("../../../scenes/ucs-granite.json"));
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+        let mut paths = vec![
+            root.join("small-ucs-granite.json"),
+            root.join("calibration/ucs-granite-study-reference.json"),
+            root.join("calibration/brazilian-granite-study-reference.json"),
+        ];
+        let mut front: Vec<_> = std::fs::read_dir(root.join("front"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        front.sort();
+        assert!(front.len() >= 10, "{front:?}");
+        paths.extend(front);
+        for p in &paths {
+            let s = scene(&std::fs::read_to_string(p).unwrap());
+            assert_eq!(laws(&s), laws(&shipped), "{}", p.display());
         }
     }
 

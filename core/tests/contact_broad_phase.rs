@@ -11,6 +11,7 @@
 mod common;
 
 use common::{Rng, blocks};
+use grainfrac_core::contact::broad::{CellGrid, Circles};
 use grainfrac_core::contact::{ContactParams, ContactSystem, NodalState, Platen};
 use grainfrac_core::topology::{FdemMesh, Triangulation, structured_rectangle};
 
@@ -63,6 +64,71 @@ fn cell_grid_equals_brute_force_on_random_triangle_soups() {
             assert!(!brute.is_empty());
         }
     }
+}
+
+#[test]
+fn circles_placed_after_the_search_are_found_like_the_searched_ones() {
+    // Circles 0..n0 are searched; the rest are placed later, some far outside the searched box.
+    // Every query (searched or placed circle) must then be offered every circle within reach.
+    let mut rng = Rng(7);
+    for case in 0..30 {
+        let n0 = 2 + (rng.next_u64() % 200) as usize;
+        let n1 = n0 + (rng.next_u64() % 100) as usize;
+        let (side, skin, r_cells) = (rng.uniform(1.0, 10.0), rng.uniform(0.0, 0.1), 0.3);
+        let mut c = Circles::default();
+        for i in 0..n1 {
+            // A third of the late circles lie up to two sides beyond the box.
+            let reach = if i >= n0 && i % 3 == 0 { 3.0 } else { 1.0 };
+            c.cx.push(rng.uniform(-side * (reach - 1.0), side * reach));
+            c.cy.push(rng.uniform(-side * (reach - 1.0), side * reach));
+            c.r.push(rng.uniform(0.01, r_cells));
+        }
+        let searched = Circles {
+            cx: c.cx[..n0].to_vec(),
+            cy: c.cy[..n0].to_vec(),
+            r: c.r[..n0].to_vec(),
+        };
+        let mut grid = CellGrid::default();
+        grid.search(&searched, skin, r_cells, |_, _| true, &mut Vec::new());
+        // Placed in two batches, as two updates would.
+        let half = (n0 + n1) / 2;
+        let partial = Circles {
+            cx: c.cx[..half].to_vec(),
+            cy: c.cy[..half].to_vec(),
+            r: c.r[..half].to_vec(),
+        };
+        assert!(grid.insert(&partial, n0), "case {case}");
+        assert!(grid.insert(&c, half), "case {case}");
+        for i in 0..n1 {
+            let mut found = Vec::new();
+            assert!(grid.for_each_near(c.cx[i], c.cy[i], c.r[i], |j| {
+                if j != i && c.near(i, j, skin) {
+                    found.push(j);
+                }
+            }));
+            found.sort_unstable();
+            let want: Vec<usize> = (0..n1).filter(|&j| j != i && c.near(i, j, skin)).collect();
+            assert_eq!(
+                found, want,
+                "case {case}: circle {i} of {n1} ({n0} searched)"
+            );
+        }
+    }
+    // A circle larger than the cells allow is refused, and the grid still answers as before.
+    let mut c = Circles {
+        cx: vec![0.0, 1.0],
+        cy: vec![0.0, 0.0],
+        r: vec![0.1, 0.1],
+    };
+    let mut grid = CellGrid::default();
+    grid.search(&c, 0.0, 0.2, |_, _| true, &mut Vec::new());
+    c.cx.push(0.5);
+    c.cy.push(0.0);
+    c.r.push(0.5);
+    assert!(!grid.insert(&c, 2));
+    let mut offered = Vec::new();
+    assert!(grid.for_each_near(0.0, 0.0, 0.1, |j| offered.push(j)));
+    assert!(!offered.contains(&2));
 }
 
 #[test]

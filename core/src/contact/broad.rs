@@ -17,6 +17,12 @@
 pub struct CellGrid {
     keys: Vec<(u64, u32)>,
     frame: Option<Frame>,
+    /// Circles placed since the search ([`CellGrid::insert`]): sorted (cell key, circle index)
+    /// entries in the search's frame, and `stray`, those outside it.
+    added: Vec<(u64, u32)>,
+    stray: Vec<u32>,
+    /// Scratch of the merge into `added`.
+    merged: Vec<(u64, u32)>,
 }
 
 /// Where the cells of the last search lie: origin, width, columns, rows, and the largest radius
@@ -56,6 +62,9 @@ impl CellGrid {
     /// Capacity of the scratch buffer (elements).
     pub fn capacity(&self) -> usize {
         self.keys.capacity()
+            + self.added.capacity()
+            + self.stray.capacity()
+            + self.merged.capacity()
     }
 
     /// All pairs `(i, j)`, i < j, of circles within reach (`Circles::near`) for which
@@ -73,6 +82,8 @@ impl CellGrid {
     ) {
         let n = c.r.len();
         self.keys.clear();
+        self.added.clear();
+        self.stray.clear();
         self.frame = None;
         if n < 2 {
             return;
@@ -151,11 +162,56 @@ impl CellGrid {
 }
 
 impl CellGrid {
-    /// Calls `f(j)` for every circle `j` of the last search that may lie within reach of a
-    /// circle of radius `r` at (`cx`, `cy`) grown by the same skin: those in its cell and the 8
-    /// around it. Returns false, calling nothing, when the grid cannot answer: no search yet, or
-    /// `r` is larger than the radius its cells were sized for (then a partner may lie two cells
-    /// away). The caller tests the candidates with [`Circles::near`].
+    /// Places circles `from..` of `c` (those added since the search) in the search's cells, so
+    /// that [`CellGrid::for_each_near`] finds them too; circles outside the searched box are
+    /// kept aside and offered to every query. Returns false, placing nothing, when the grid
+    /// cannot hold them: no search yet, or a circle larger than its cells were sized for (or not
+    /// finite). Circles already placed must not be placed again.
+    pub fn insert(&mut self, c: &Circles, from: usize) -> bool {
+        let Some(fr) = self.frame else {
+            return false;
+        };
+        let n = c.r.len();
+        if !(from..n).all(|i| c.r[i] <= fr.r_max && c.cx[i].is_finite() && c.cy[i].is_finite()) {
+            return false;
+        }
+        let tail = self.added.len();
+        for i in from..n {
+            let ix = ((c.cx[i] - fr.x0) / fr.cell).floor();
+            let iy = ((c.cy[i] - fr.y0) / fr.cell).floor();
+            if ix < 0.0 || iy < 0.0 || ix >= fr.ncol as f64 || iy >= fr.nrow as f64 {
+                self.stray.push(i as u32);
+            } else {
+                self.added.push((iy as u64 * fr.ncol + ix as u64, i as u32));
+            }
+        }
+        // Merge the sorted new entries into the sorted old ones (a few per update into
+        // thousands: no full sort).
+        self.added[tail..].sort_unstable();
+        self.merged.clear();
+        let (old, new) = self.added.split_at(tail);
+        let (mut i, mut j) = (0, 0);
+        while i < old.len() && j < new.len() {
+            if old[i] <= new[j] {
+                self.merged.push(old[i]);
+                i += 1;
+            } else {
+                self.merged.push(new[j]);
+                j += 1;
+            }
+        }
+        self.merged.extend_from_slice(&old[i..]);
+        self.merged.extend_from_slice(&new[j..]);
+        std::mem::swap(&mut self.added, &mut self.merged);
+        true
+    }
+
+    /// Calls `f(j)` for every circle `j` of the last search, or placed since by
+    /// [`CellGrid::insert`], that may lie within reach of a circle of radius `r` at (`cx`, `cy`)
+    /// grown by the same skin: those in its cell and the 8 around it, and every placed circle
+    /// outside the searched box. Returns false, calling nothing, when the grid cannot answer: no
+    /// search yet, or `r` is larger than the radius its cells were sized for (then a partner may
+    /// lie two cells away). The caller tests the candidates with [`Circles::near`].
     pub fn for_each_near(&self, cx: f64, cy: f64, r: f64, mut f: impl FnMut(usize)) -> bool {
         let Some(fr) = self.frame else {
             return false;
@@ -163,28 +219,32 @@ impl CellGrid {
         if !(r <= fr.r_max && cx.is_finite() && cy.is_finite()) {
             return false;
         }
+        for &j in &self.stray {
+            f(j as usize);
+        }
         // Signed cells: a circle outside the searched box still sees the cells along its edge.
         let ix = ((cx - fr.x0) / fr.cell).floor();
         let iy = ((cy - fr.y0) / fr.cell).floor();
         let (ncol, nrow) = (fr.ncol as f64, fr.nrow as f64);
         if ix < -1.0 || iy < -1.0 || ix > ncol || iy > nrow {
-            // More than a cell away from every searched circle: nothing within reach.
+            // More than a cell away from every circle in the box: nothing there within reach.
             return true;
         }
         let (ix, iy) = (ix as i64, iy as i64);
-        let keys = &self.keys;
-        for jy in (iy - 1).max(0)..=(iy + 1).min(fr.nrow as i64 - 1) {
-            let lo_key = jy as u64 * fr.ncol + (ix - 1).max(0) as u64;
-            let hi_key = jy as u64 * fr.ncol + (ix + 1).min(fr.ncol as i64 - 1) as u64;
-            if hi_key < lo_key {
-                continue;
-            }
-            let lo = keys.partition_point(|e| e.0 < lo_key);
-            for e in &keys[lo..] {
-                if e.0 > hi_key {
-                    break;
+        for keys in [&self.keys, &self.added] {
+            for jy in (iy - 1).max(0)..=(iy + 1).min(fr.nrow as i64 - 1) {
+                let lo_key = jy as u64 * fr.ncol + (ix - 1).max(0) as u64;
+                let hi_key = jy as u64 * fr.ncol + (ix + 1).min(fr.ncol as i64 - 1) as u64;
+                if hi_key < lo_key {
+                    continue;
                 }
-                f(e.1 as usize);
+                let lo = keys.partition_point(|e| e.0 < lo_key);
+                for e in &keys[lo..] {
+                    if e.0 > hi_key {
+                        break;
+                    }
+                    f(e.1 as usize);
+                }
             }
         }
         true

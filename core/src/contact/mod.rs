@@ -13,7 +13,8 @@
 //! x_n and the current (half-step) velocities, before the velocity update: it reruns the broad
 //! phase only when some candidate node has moved more than the Verlet skin since the last
 //! search; after joints broke it only adds the pairs they freed (partners of the triangles
-//! around the broken joints, looked up in the last search's cell grid). It then evaluates
+//! around the broken joints, looked up in the last search's cell grid, where the candidates
+//! added since are placed too). It then evaluates
 //! Munjiza's potential contact for every listed pair, applies Coulomb friction with a slip
 //! spring, then the platens, and ADDS the forces into `fx`, `fy`.
 //!
@@ -455,6 +456,7 @@ impl ContactSystem {
         a != b && self.bonds.may_touch(a, b)
     }
 
+    #[inline]
     fn corners(x: &[f64], y: &[f64], t: usize) -> Tri {
         let n = 3 * t;
         [[x[n], y[n]], [x[n + 1], y[n + 1]], [x[n + 2], y[n + 2]]]

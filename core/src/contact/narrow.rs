@@ -302,19 +302,16 @@ pub fn may_overlap(a: &Tri, b: &Tri) -> bool {
     if twice_area(a) <= 0.0 || twice_area(b) <= 0.0 {
         return false;
     }
-    // For each edge i of `t` (opposite corner i), whether every point of `c` lies strictly
-    // outside it.
+    // Whether every point of `c` lies strictly outside some edge of `t` (edge i opposite corner
+    // i). Each edge's test stops at the first corner inside it, and the whole at the first
+    // edge that separates: the fan pairs of a split vertex, most of the pairs tested, are
+    // mostly parted by the first edges tried.
     let outside = |t: &Tri, c: &Tri| {
-        let mut all = [true; 3];
-        for p in c {
-            let cross = |u: [f64; 2], v: [f64; 2]| {
-                (u[0] - p[0]) * (v[1] - p[1]) - (v[0] - p[0]) * (u[1] - p[1])
-            };
-            all[0] &= cross(t[1], t[2]) < 0.0;
-            all[1] &= cross(t[2], t[0]) < 0.0;
-            all[2] &= cross(t[0], t[1]) < 0.0;
-        }
-        all[0] | all[1] | all[2]
+        (0..3).any(|i| {
+            let (u, v) = (t[(i + 1) % 3], t[(i + 2) % 3]);
+            c.iter()
+                .all(|p| (u[0] - p[0]) * (v[1] - p[1]) - (v[0] - p[0]) * (u[1] - p[1]) < 0.0)
+        })
     };
     !(outside(b, a) || outside(a, b))
 }

@@ -88,26 +88,26 @@ impl ContactSystem {
         self.fan_fresh = self.fan_pairs.len();
         self.scratch_pairs.sort_unstable();
         self.scratch_pairs.dedup();
-        self.merge_pairs(false);
+        self.merge_pairs();
         self.mark_searched(0, x, y);
         self.needs_search = false;
         self.searches += 1;
     }
 
     /// Brings the list up to date after joints broke, without a search: the circles of the new
-    /// candidates (at `x`, `y`, which become their reference for the skin test) and, for every
-    /// dirty triangle, its partners among the gridded circles (by the last search's grid) and
-    /// the circles added since. Every circle stays at its own reference positions, and each
-    /// node is tested against its own reference, so the Verlet guarantee holds as after a
-    /// full search. Returns false, changing no pair, when a full search is needed instead: a new
-    /// circle larger than the grid's cells allow, or so many added circles that testing them
-    /// one by one would cost more than a search.
+    /// candidates (at `x`, `y`, which become their reference for the skin test), placed in the
+    /// last search's grid, and, for every dirty triangle, its partners among the circles in the
+    /// grid (those of the search and those added since). Every circle stays at its own
+    /// reference positions, and each node is tested against its own reference, so the Verlet
+    /// guarantee holds as after a full search. Returns false, changing no pair, when a full
+    /// search is needed instead: a new circle larger than the grid's cells allow, or more added
+    /// circles than a quarter of the search's (the search then grids them afresh).
     pub(super) fn update(&mut self, x: &[f64], y: &[f64]) -> bool {
         let from = self.circles.r.len();
         Self::push_circles(&mut self.circles, &self.candidates[from..], x, y);
         self.mark_searched(from, x, y);
         let added = self.candidates.len() - self.n_gridded;
-        if added > (self.n_gridded / 4).max(128) {
+        if added > (self.n_gridded / 4).max(128) || !self.grid.insert(&self.circles, from) {
             return false;
         }
         self.dirty.sort_unstable();
@@ -130,11 +130,9 @@ impl ContactSystem {
                 continue;
             }
             let (cx, cy, r) = (circles.cx[i], circles.cy[i], circles.r[i]);
+            // The grid holds the circles of the last search and those added since.
             if !grid.for_each_near(cx, cy, r, |j| consider(i, j)) {
                 return false;
-            }
-            for j in self.n_gridded..circles.r.len() {
-                consider(i, j);
             }
         }
         self.dirty.clear();
@@ -143,15 +141,42 @@ impl ContactSystem {
         self.fan_fresh = self.fan_pairs.len();
         self.scratch_pairs.sort_unstable();
         self.scratch_pairs.dedup();
-        self.merge_pairs(true);
+        self.insert_pairs();
         self.updates += 1;
         true
     }
 
-    /// Replaces the list by the sorted `scratch_pairs` (`keep`: false) or by the union of both
-    /// (`keep`: true), carrying over the slip springs of pairs already listed (new pairs start
-    /// unloaded).
-    pub(super) fn merge_pairs(&mut self, keep: bool) {
+    /// Adds the sorted, deduplicated `scratch_pairs` that are not listed yet to the list, in
+    /// place and in order, with unloaded springs. An update adds a few pairs to a list of up to
+    /// 10⁵: each new pair's place is found by bisection and the listed pairs above it move up
+    /// as whole runs, instead of the list being rebuilt pair by pair.
+    fn insert_pairs(&mut self) {
+        let listed = &self.pairs;
+        self.scratch_pairs
+            .retain(|p| listed.binary_search(p).is_err());
+        let (n, m) = (self.pairs.len(), self.scratch_pairs.len());
+        if m == 0 {
+            return;
+        }
+        self.pairs.resize(n + m, (0, 0));
+        self.pair_slip.resize(n + m, SlipSpring::default());
+        // From the largest new pair down: the listed pairs in [at, end) lie above new pair k and
+        // below those placed already, so they move up by the k + 1 new pairs not yet placed.
+        let mut end = n;
+        for (k, &p) in self.scratch_pairs.iter().enumerate().rev() {
+            let at = self.pairs[..end].partition_point(|q| *q < p);
+            self.pairs.copy_within(at..end, at + k + 1);
+            self.pair_slip.copy_within(at..end, at + k + 1);
+            self.pairs[at + k] = p;
+            self.pair_slip[at + k] = SlipSpring::default();
+            end = at;
+        }
+        self.match_twin_capacity();
+    }
+
+    /// Replaces the list by the sorted `scratch_pairs`, carrying over the slip springs of pairs
+    /// already listed (new pairs start unloaded).
+    pub(super) fn merge_pairs(&mut self) {
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
         std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
         self.pairs.clear();
@@ -162,7 +187,7 @@ impl ContactSystem {
             let take_old = j == new.len() || (i < old.len() && old[i] <= new[j]);
             if take_old {
                 let same = j < new.len() && old[i] == new[j];
-                if keep || same {
+                if same {
                     self.pairs.push(old[i]);
                     self.pair_slip.push(self.old_slip[i]);
                 }
@@ -174,7 +199,12 @@ impl ContactSystem {
                 j += 1;
             }
         }
-        // Keep the twin buffers as large as the live ones, so the next swap does not allocate.
+        self.match_twin_capacity();
+    }
+
+    /// Keeps the twin buffers as large as the live ones, so that the next swap does not
+    /// allocate.
+    fn match_twin_capacity(&mut self) {
         let (live, spare) = (self.pairs.capacity(), self.old_pairs.capacity());
         if spare < live {
             self.old_pairs.reserve_exact(live - self.old_pairs.len());

@@ -230,23 +230,34 @@ impl SofteningPool {
     /// (joints that passed their peak this step, each chunk's list in joint order, the chunks
     /// in order).
     pub fn update(&mut self, status: &[u8], arrivals: &[Vec<(u32, SofteningState)>]) {
-        self.spare_joint.clear();
-        self.spare_state.clear();
+        let (joint, state) = (&self.joint, &self.state);
+        let (out_joint, out_state) = (&mut self.spare_joint, &mut self.spare_state);
+        out_joint.clear();
+        out_state.clear();
         let mut new = arrivals.iter().flatten().peekable();
-        for (&j, st) in self.joint.iter().zip(&self.state) {
+        // Kept histories are copied a run at a time (one copy per run instead of one per
+        // 184-byte history): a run ends where an arrival goes in or a broken joint drops out.
+        let mut run = 0;
+        for (k, &j) in joint.iter().enumerate() {
+            let arrives = new.peek().is_some_and(|e| e.0 < j);
+            let broken = status[j as usize] == BROKEN;
+            if !(arrives || broken) {
+                continue;
+            }
+            out_joint.extend_from_slice(&joint[run..k]);
+            out_state.extend_from_slice(&state[run..k]);
             while let Some(&&(a, ref sa)) = new.peek().filter(|e| e.0 < j) {
-                self.spare_joint.push(a);
-                self.spare_state.push(*sa);
+                out_joint.push(a);
+                out_state.push(*sa);
                 new.next();
             }
-            if status[j as usize] != BROKEN {
-                self.spare_joint.push(j);
-                self.spare_state.push(*st);
-            }
+            run = k + broken as usize;
         }
+        out_joint.extend_from_slice(&joint[run..]);
+        out_state.extend_from_slice(&state[run..]);
         for &(a, ref sa) in new {
-            self.spare_joint.push(a);
-            self.spare_state.push(*sa);
+            out_joint.push(a);
+            out_state.push(*sa);
         }
         std::mem::swap(&mut self.joint, &mut self.spare_joint);
         std::mem::swap(&mut self.state, &mut self.spare_state);

@@ -1,12 +1,15 @@
 //! Solver throughput: element-steps per second ((triangles + cohesive) × steps / s) on a
 //! ~20,000-triangle granite Voronoi mesh, on 1 and 2 threads, intact and heavily fractured, with
-//! the time split by stage. `cargo bench -p grainfrac-core --bench solver`.
+//! the time split by stage and the contact list's full searches and incremental updates over the
+//! measured steps. `cargo bench -p grainfrac-core --bench solver`.
 //!
 //! Mesh: `scenes/ucs-granite.json` (25 × 50 mm, four minerals, 2 mm grains) meshed by the
 //! project's mesher with 0.5 mm elements. Intact: elastic loading between two rigid platens
 //! (contact stage running for the platens). Fractured: the same specimen with joints 50 times
 //! weaker (fracture energies 2500 times), shattered by an expansion velocity field until ≥ 30 % of the joints are broken, then
-//! measured with contact between all fragment faces active (and the platens). Rates are per wall second and per CPU second of this process (the build
+//! measured with contact between all fragment faces active (and the platens).
+//! `-- --blocks intact|fractured N` prints N blocks' ms per step on one thread instead (see
+//! `block_timings`). Rates are per wall second and per CPU second of this process (the build
 //! machine is shared; the CPU rate is what one core delivers).
 
 use std::time::{Duration, Instant};
@@ -125,6 +128,9 @@ struct Row {
     timers: StageTimers,
     broken_fraction: f64,
     pairs: usize,
+    /// Full broad-phase searches and incremental list updates over the measured steps.
+    searches: usize,
+    updates: usize,
 }
 
 fn measure(
@@ -142,6 +148,11 @@ fn measure(
         let mut rates = Vec::new();
         let mut cpu_rates = Vec::new();
         let mut timers = StageTimers::default();
+        let counts = |s: &Solver| {
+            s.contact_system()
+                .map_or((0, 0), |c| (c.searches(), c.updates()))
+        };
+        let before = counts(&s);
         for _ in 0..RUNS {
             s.reset_timers();
             let (t, cpu) = (Instant::now(), cpu_seconds());
@@ -152,6 +163,7 @@ fn measure(
             cpu_rates.push(work / cpu.max(0.01));
             timers = *s.timers();
         }
+        let after = counts(&s);
         rates.sort_by(f64::total_cmp);
         cpu_rates.sort_by(f64::total_cmp);
         Row {
@@ -162,6 +174,8 @@ fn measure(
             timers,
             broken_fraction: s.broken_joints().len() as f64 / s.mesh().n_cohesive() as f64,
             pairs: s.last_contact().pairs,
+            searches: after.0 - before.0,
+            updates: after.1 - before.1,
         }
     })
 }
@@ -170,7 +184,47 @@ fn pct(d: Duration, total: Duration) -> f64 {
     100.0 * d.as_secs_f64() / total.as_secs_f64()
 }
 
+/// Block timings for comparing two builds on this noisy machine: one thread, `blocks` blocks of
+/// [`BLOCK`] steps of the `case` state ("intact" or "fractured"), each block's ms per step on
+/// one line. Run each build's bench binary a few times, alternating, and compare the mean of
+/// each block's minimum: the states evolve the same way in every run, so block k is the same
+/// work in all of them, and the minimum drops the runs that another tenant slowed.
+fn block_timings(mesh: &FdemMesh, case: &str, blocks: usize) {
+    let build = match case {
+        "intact" => intact,
+        "fractured" => fractured,
+        other => panic!("--blocks: the state must be intact or fractured, not {other:?}"),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut s = build(mesh);
+        let ms: Vec<String> = (0..blocks)
+            .map(|_| {
+                let t = Instant::now();
+                s.run(BLOCK).unwrap();
+                format!("{:.3}", 1e3 * t.elapsed().as_secs_f64() / BLOCK as f64)
+            })
+            .collect();
+        println!("{}", ms.join(" "));
+    });
+}
+
+/// Steps per block of [`block_timings`].
+const BLOCK: u64 = 30;
+
 fn main() {
+    // `-- --blocks STATE N`: block timings instead of the table.
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--blocks") {
+        let meshed = mesh_scene(&scene(1.0)).unwrap();
+        let case = args.get(i + 1).map_or("fractured", String::as_str);
+        let blocks = args.get(i + 2).and_then(|n| n.parse().ok()).unwrap_or(11);
+        block_timings(&meshed.mesh, case, blocks);
+        return;
+    }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
         "load average at start: {} (2 cores)",
@@ -193,11 +247,12 @@ fn main() {
         rows.push(measure("fractured", threads, fractured, &mesh));
     }
     println!(
-        "{:<10} {:>7} {:>7} {:>7} {:>11} {:>15} {:>8} | {:>8} {:>9} {:>7} {:>6} {:>9} {:>8}",
+        "{:<10} {:>7} {:>7} {:>7} {:>16} {:>11} {:>15} {:>8} | {:>8} {:>9} {:>7} {:>6} {:>9} {:>8}",
         "case",
         "threads",
         "broken",
         "pairs",
+        "searches/updates",
         "M/s (wall)",
         "M/core-s (cpu)",
         "ms/step",
@@ -212,11 +267,12 @@ fn main() {
         let t = r.timers;
         let total = t.total();
         println!(
-            "{:<10} {:>7} {:>6.1}% {:>7} {:>11.1} {:>15.1} {:>8.3} | {:>7.1}% {:>8.1}% {:>6.1}% {:>5.1}% {:>8.1}% {:>7.1}%",
+            "{:<10} {:>7} {:>6.1}% {:>7} {:>16} {:>11.1} {:>15.1} {:>8.3} | {:>7.1}% {:>8.1}% {:>6.1}% {:>5.1}% {:>8.1}% {:>7.1}%",
             r.case,
             r.threads,
             100.0 * r.broken_fraction,
             r.pairs,
+            format!("{}/{}", r.searches, r.updates),
             r.median_rate / 1e6,
             r.median_cpu_rate / 1e6,
             1e3 * total.as_secs_f64() / STEPS as f64,

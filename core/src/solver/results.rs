@@ -1,5 +1,6 @@
 //! What a solver reports: parameters, state, energy, broken joints, stresses and stage timers.
 
+use crate::contact::ContactSystem;
 use crate::summary::{CrackCounts, EnergyBudget, ModeCounts};
 use crate::topology::{BoundaryKind, FdemMesh};
 
@@ -98,6 +99,11 @@ impl Solver {
     /// What the contact stage did in the last step.
     pub fn last_contact(&self) -> ContactStep {
         self.last_contact
+    }
+
+    /// The contact system (candidates, pair list, search counts), if contact is on.
+    pub fn contact_system(&self) -> Option<&ContactSystem> {
+        self.contact.as_ref()
     }
 
     /// Every joint broken so far, in the order they broke.

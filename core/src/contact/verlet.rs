@@ -181,24 +181,20 @@ impl ContactSystem {
         std::mem::swap(&mut self.pair_slip, &mut self.old_slip);
         self.pairs.clear();
         self.pair_slip.clear();
-        let (old, new) = (&self.old_pairs, &self.scratch_pairs);
-        let (mut i, mut j) = (0, 0);
-        while i < old.len() || j < new.len() {
-            let take_old = j == new.len() || (i < old.len() && old[i] <= new[j]);
-            if take_old {
-                let same = j < new.len() && old[i] == new[j];
-                if same {
-                    self.pairs.push(old[i]);
-                    self.pair_slip.push(self.old_slip[i]);
-                }
-                j += same as usize;
+        // The new list is `scratch_pairs`; a pair already listed keeps its spring.
+        self.pairs.extend_from_slice(&self.scratch_pairs);
+        let (old, old_slip) = (&self.old_pairs, &self.old_slip);
+        let mut i = 0;
+        self.pair_slip.extend(self.scratch_pairs.iter().map(|p| {
+            while i < old.len() && old[i] < *p {
                 i += 1;
-            } else {
-                self.pairs.push(new[j]);
-                self.pair_slip.push(SlipSpring::default());
-                j += 1;
             }
-        }
+            if i < old.len() && old[i] == *p {
+                old_slip[i]
+            } else {
+                SlipSpring::default()
+            }
+        }));
         self.match_twin_capacity();
     }
 

@@ -475,25 +475,15 @@ pub(crate) fn cohesive_chunk(
         want_energy,
         contact_takes_compression,
     };
-    // Blocks of joints: their mid-line lengths first, then one square root and division each in
-    // a loop with no other work, so the long-latency operations of neighbouring joints overlap
-    // (perf showed a fifth of this kernel waiting on one joint's sqrt → div chain).
+    // Blocks of joints: their geometry first, for the whole block ([`JointBlock::gather`]: the
+    // square roots and divisions of neighbouring joints overlap; perf showed a fifth of this
+    // kernel waiting on one joint's sqrt → div chain), then the law joint by joint.
+    let fast_allowed = fracture && !want_energy;
+    let mut block = JointBlock::default();
     let mut base = 0;
     while base < consts.len() {
         let m = JOINT_BLOCK.min(consts.len() - base);
-        let (mut ex_raw, mut ey_raw) = ([1.0; JOINT_BLOCK], [0.0; JOINT_BLOCK]);
-        for b in 0..m {
-            if status[base + b] >= JUST_BROKEN {
-                continue;
-            }
-            let [ap, aq, bp, bq] = consts[base + b].nodes.map(|n| n as usize);
-            ex_raw[b] = 0.5 * (x[aq] + x[bq]) - 0.5 * (x[ap] + x[bp]);
-            ey_raw[b] = 0.5 * (y[aq] + y[bq]) - 0.5 * (y[ap] + y[bp]);
-        }
-        let mut inv_len = [0.0; JOINT_BLOCK];
-        for b in 0..JOINT_BLOCK {
-            inv_len[b] = 1.0 / (ex_raw[b] * ex_raw[b] + ey_raw[b] * ey_raw[b]).sqrt();
-        }
+        block.gather(&consts[base..base + m], &status[base..base + m], x, y);
         for b in 0..m {
             let i = base + b;
             if status[i] >= JUST_BROKEN {
@@ -506,25 +496,9 @@ pub(crate) fn cohesive_chunk(
             }
             let kc = &consts[i];
             let law = &laws[kc.law as usize];
-            let [ap, aq, bp, bq] = kc.nodes.map(|n| n as usize);
-            // Mid-line tangent and normal (n from A into B).
-            let (ex, ey) = (ex_raw[b] * inv_len[b], ey_raw[b] * inv_len[b]);
-            let (nx, ny) = (ey, -ex);
-            let (dpx, dpy) = (x[bp] - x[ap], y[bp] - y[ap]);
-            let (dqx, dqy) = (x[bq] - x[aq], y[bq] - y[aq]);
-            let o = [
-                dpx * nx + dpy * ny,
-                0.5 * ((dpx + dqx) * nx + (dpy + dqy) * ny),
-                dqx * nx + dqy * ny,
-            ];
-            let s = [
-                dpx * ex + dpy * ey,
-                0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey),
-                dqx * ex + dqy * ey,
-            ];
+            let ((nx, ny), (ex, ey), o, s) = block.frame(b);
             if status[i] == ELASTIC
-                && fracture
-                && !want_energy
+                && fast_allowed
                 && let Some(t) = pre_peak_tractions(law, kc.k, &o, &s)
             {
                 force[i] = joint_forces(kc.ht, (nx, ny), (ex, ey), &t);
@@ -542,6 +516,84 @@ pub(crate) fn cohesive_chunk(
         base += m;
     }
     slow.sums
+}
+
+/// The geometry of one block of joints, gathered in one pass over their nodes: the kernel's
+/// second pass reads it from here instead of loading the four nodes' coordinates again, with
+/// their bounds checks (about 55 of the pre-peak path's 260 instructions per joint went to
+/// gathering them twice; 1.03–1.04× per intact step, docs/performance.md).
+struct JointBlock {
+    /// Mid-line tangent, unit (x, y).
+    ex: [f64; JOINT_BLOCK],
+    ey: [f64; JOINT_BLOCK],
+    /// Openings and slips at P, M, Q, m.
+    o: [[f64; JOINT_BLOCK]; 3],
+    s: [[f64; JOINT_BLOCK]; 3],
+}
+
+impl Default for JointBlock {
+    fn default() -> Self {
+        Self {
+            ex: [1.0; JOINT_BLOCK],
+            ey: [0.0; JOINT_BLOCK],
+            o: [[0.0; JOINT_BLOCK]; 3],
+            s: [[0.0; JOINT_BLOCK]; 3],
+        }
+    }
+}
+
+impl JointBlock {
+    /// The geometry of joints `consts` (at most [`JOINT_BLOCK`]): mid-line frame, openings and
+    /// slips. Broken joints get a unit frame and zero openings (they are skipped).
+    #[inline(always)]
+    fn gather(&mut self, consts: &[CohesiveConst], status: &[u8], x: &[f64], y: &[f64]) {
+        let (mut ex_raw, mut ey_raw) = ([1.0; JOINT_BLOCK], [0.0; JOINT_BLOCK]);
+        // B's ends relative to A's: P then Q, x then y.
+        let mut gap = [[0.0; JOINT_BLOCK]; 4];
+        for (b, kc) in consts.iter().enumerate() {
+            if status[b] >= JUST_BROKEN {
+                continue;
+            }
+            let [ap, aq, bp, bq] = kc.nodes.map(|n| n as usize);
+            let (xap, xaq, xbp, xbq) = (x[ap], x[aq], x[bp], x[bq]);
+            let (yap, yaq, ybp, ybq) = (y[ap], y[aq], y[bp], y[bq]);
+            ex_raw[b] = 0.5 * (xaq + xbq) - 0.5 * (xap + xbp);
+            ey_raw[b] = 0.5 * (yaq + ybq) - 0.5 * (yap + ybp);
+            gap[0][b] = xbp - xap;
+            gap[1][b] = ybp - yap;
+            gap[2][b] = xbq - xaq;
+            gap[3][b] = ybq - yaq;
+        }
+        // A straight loop over the block: the long-latency operations of neighbouring joints
+        // overlap.
+        for b in 0..JOINT_BLOCK {
+            let inv_len = 1.0 / (ex_raw[b] * ex_raw[b] + ey_raw[b] * ey_raw[b]).sqrt();
+            let (ex, ey) = (ex_raw[b] * inv_len, ey_raw[b] * inv_len);
+            let (nx, ny) = (ey, -ex);
+            let [dpx, dpy, dqx, dqy] = [gap[0][b], gap[1][b], gap[2][b], gap[3][b]];
+            self.ex[b] = ex;
+            self.ey[b] = ey;
+            self.o[0][b] = dpx * nx + dpy * ny;
+            self.o[1][b] = 0.5 * ((dpx + dqx) * nx + (dpy + dqy) * ny);
+            self.o[2][b] = dqx * nx + dqy * ny;
+            self.s[0][b] = dpx * ex + dpy * ey;
+            self.s[1][b] = 0.5 * ((dpx + dqx) * ex + (dpy + dqy) * ey);
+            self.s[2][b] = dqx * ex + dqy * ey;
+        }
+    }
+
+    /// Joint `b`'s normal n (from A into B), tangent e, openings and slips.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn frame(&self, b: usize) -> ((f64, f64), (f64, f64), [f64; 3], [f64; 3]) {
+        let (ex, ey) = (self.ex[b], self.ey[b]);
+        (
+            (ey, -ex),
+            (ex, ey),
+            [self.o[0][b], self.o[1][b], self.o[2][b]],
+            [self.s[0][b], self.s[1][b], self.s[2][b]],
+        )
+    }
 }
 
 /// The state the slow path of [`cohesive_chunk`] updates besides the joint itself.

@@ -227,8 +227,9 @@ fn main() {
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "load average at start: {} (2 cores)",
-        load.split_whitespace().next().unwrap_or("?")
+        "load average at start: {} (2 cores); built for {}",
+        load.split_whitespace().next().unwrap_or("?"),
+        grainfrac_core::cpu::build_level()
     );
     let meshed = mesh_scene(&scene(1.0)).unwrap();
     let mesh = meshed.mesh;

@@ -6,6 +6,7 @@
 //! [`summary`].
 
 pub mod contact;
+pub mod cpu;
 pub mod grains;
 pub mod labtest;
 pub mod mesh;

@@ -9,7 +9,12 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
-RUN cargo build --release --locked -p grainfrac-server -p grainfrac-worker
+# Optional: build for newer CPUs, e.g. --build-arg TARGET_CPU=x86-64-v3 (AVX2, FMA: the same
+# results, faster; the binaries then refuse to start on a CPU without those instructions, and
+# the build machine needs them too). Empty: every x86-64 CPU.
+ARG TARGET_CPU=""
+RUN if [ -n "$TARGET_CPU" ]; then export RUSTFLAGS="-C target-cpu=$TARGET_CPU"; fi \
+ && cargo build --release --locked -p grainfrac-server -p grainfrac-worker
 
 # --- runtime stage: binaries, the HDF5 runtime and tini; runs as an unprivileged user --------
 FROM debian:bookworm-slim AS runtime

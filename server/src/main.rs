@@ -8,6 +8,12 @@ use grainfrac_server::Config;
 
 #[tokio::main]
 async fn main() {
+    // First: a binary built for a newer CPU than this one says so (the local workers run the
+    // core in this process).
+    if let Err(e) = grainfrac_core::cpu::check() {
+        eprintln!("grainfrac-server: {e}");
+        std::process::exit(2);
+    }
     // Logs go to stderr, coloured only on a terminal: stdout is the `--exit-when-done` table.
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)

@@ -182,6 +182,7 @@ pub async fn pull(
         concurrency = config.concurrency,
         threads_per_job = config.threads_per_job,
         until_empty = config.until_empty,
+        build = %grainfrac_core::cpu::build_level(),
         "worker started"
     );
     let mut tasks = tokio::task::JoinSet::new();

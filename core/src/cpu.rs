@@ -8,9 +8,10 @@
 //! faster it is). A CPU without those instructions cannot run such a binary, so the binaries call
 //! [`check`] first and stop with the missing features named.
 //!
-//! The check itself is built for the same level. A CPU with AVX but without AVX2 or FMA gets the
-//! message; one without AVX at all may stop on its first instruction ("Illegal instruction")
-//! before the check can speak.
+//! The check itself is built for the same level. In the `x86-64-v3` build its code uses no
+//! AVX2, FMA or BMI instruction, only AVX's 128-bit moves (read in the disassembly), so a CPU
+//! with AVX but without the rest gets the message; one without AVX at all may stop on its first
+//! instruction ("Illegal instruction") before the check can speak.
 
 /// The x86-64 features this build was compiled to use, as `(name, present on this CPU)`, for
 /// the features beyond the baseline that a `target-cpu` level turns on (empty for a baseline

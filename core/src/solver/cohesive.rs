@@ -521,7 +521,8 @@ pub(crate) fn cohesive_chunk(
 /// The geometry of one block of joints, gathered in one pass over their nodes: the kernel's
 /// second pass reads it from here instead of loading the four nodes' coordinates again, with
 /// their bounds checks (about 55 of the pre-peak path's 260 instructions per joint went to
-/// gathering them twice; 1.03–1.04× per intact step, docs/performance.md).
+/// gathering them twice; 1.033× per intact step, 1.011× in an `x86-64-v3` build,
+/// docs/performance.md).
 struct JointBlock {
     /// Mid-line tangent, unit (x, y).
     ex: [f64; JOINT_BLOCK],
